@@ -1,0 +1,191 @@
+//! Compressed sparse row matrices and the few kernels the pressure solvers need.
+//!
+//! The pressure Poisson matrix is assembled straight into this form from the neighbour lists
+//! (no triplets), one row per unknown, columns sorted within each row.
+
+use rayon::prelude::*;
+
+/// Rows per rayon task in the parallel kernels: large enough that task overhead is small.
+pub const ROW_CHUNK: usize = 2048;
+
+/// A square or rectangular sparse matrix in compressed sparse row form.
+#[derive(Clone, Debug, Default)]
+pub struct Csr {
+    /// Number of rows.
+    pub nrows: usize,
+    /// Number of columns.
+    pub ncols: usize,
+    /// Row pointers: row `i` holds entries `indptr[i]..indptr[i + 1]`.
+    pub indptr: Vec<usize>,
+    /// Column index of each entry.
+    pub indices: Vec<u32>,
+    /// Value of each entry.
+    pub values: Vec<f64>,
+}
+
+impl Csr {
+    /// An empty matrix with the given shape and room for `nnz` entries.
+    pub fn with_capacity(nrows: usize, ncols: usize, nnz: usize) -> Self {
+        let mut indptr = Vec::with_capacity(nrows + 1);
+        indptr.push(0);
+        Csr {
+            nrows,
+            ncols,
+            indptr,
+            indices: Vec::with_capacity(nnz),
+            values: Vec::with_capacity(nnz),
+        }
+    }
+
+    /// Builds a matrix from (row, column, value) triplets; duplicates are summed.
+    /// Meant for tests and small matrices: the solver assembles rows directly.
+    pub fn from_triplets(nrows: usize, ncols: usize, triplets: &[(usize, usize, f64)]) -> Self {
+        let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); nrows];
+        for &(i, j, v) in triplets {
+            rows[i].push((j as u32, v));
+        }
+        let mut m = Csr::with_capacity(nrows, ncols, triplets.len());
+        for row in rows.iter_mut() {
+            row.sort_by_key(|e| e.0);
+            let mut last: Option<u32> = None;
+            for &(j, v) in row.iter() {
+                if last == Some(j) {
+                    *m.values.last_mut().unwrap() += v;
+                } else {
+                    m.indices.push(j);
+                    m.values.push(v);
+                    last = Some(j);
+                }
+            }
+            m.indptr.push(m.indices.len());
+        }
+        m
+    }
+
+    /// Number of stored entries.
+    pub fn nnz(&self) -> usize {
+        self.indices.len()
+    }
+
+    /// The entries of row `i` as (columns, values).
+    #[inline]
+    pub fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let (a, b) = (self.indptr[i], self.indptr[i + 1]);
+        (&self.indices[a..b], &self.values[a..b])
+    }
+
+    /// The diagonal (zero where a row stores no diagonal entry).
+    pub fn diagonal(&self) -> Vec<f64> {
+        (0..self.nrows)
+            .map(|i| {
+                let (c, v) = self.row(i);
+                c.iter()
+                    .zip(v)
+                    .find(|(j, _)| **j as usize == i)
+                    .map_or(0.0, |(_, v)| *v)
+            })
+            .collect()
+    }
+
+    /// y = A x, rows in parallel.
+    pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        debug_assert_eq!(x.len(), self.ncols);
+        debug_assert_eq!(y.len(), self.nrows);
+        y.par_chunks_mut(ROW_CHUNK)
+            .enumerate()
+            .for_each(|(c, ys)| {
+                let base = c * ROW_CHUNK;
+                for (k, yi) in ys.iter_mut().enumerate() {
+                    *yi = self.row_dot(base + k, x);
+                }
+            });
+    }
+
+    /// (A x)_i for one row.
+    #[inline]
+    pub fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let (c, v) = self.row(i);
+        c.iter().zip(v).map(|(j, a)| a * x[*j as usize]).sum()
+    }
+
+    /// The transpose, in CSR form (columns sorted).
+    pub fn transpose(&self) -> Csr {
+        let mut count = vec![0usize; self.ncols + 1];
+        for &j in &self.indices {
+            count[j as usize + 1] += 1;
+        }
+        for k in 0..self.ncols {
+            count[k + 1] += count[k];
+        }
+        let indptr = count.clone();
+        let mut next = count;
+        let mut indices = vec![0u32; self.nnz()];
+        let mut values = vec![0.0; self.nnz()];
+        for i in 0..self.nrows {
+            let (c, v) = self.row(i);
+            for (j, a) in c.iter().zip(v) {
+                let p = next[*j as usize];
+                indices[p] = i as u32;
+                values[p] = *a;
+                next[*j as usize] += 1;
+            }
+        }
+        Csr {
+            nrows: self.ncols,
+            ncols: self.nrows,
+            indptr,
+            indices,
+            values,
+        }
+    }
+}
+
+/// Dot product, summed in fixed-size chunks in a fixed order so the result does not depend on
+/// the number of threads.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    debug_assert_eq!(a.len(), b.len());
+    let partial: Vec<f64> = a
+        .par_chunks(ROW_CHUNK)
+        .zip(b.par_chunks(ROW_CHUNK))
+        .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
+        .collect();
+    partial.iter().sum()
+}
+
+/// Euclidean norm, thread-count independent like [`dot`].
+pub fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// y ← y + α x.
+pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    y.par_chunks_mut(ROW_CHUNK)
+        .zip(x.par_chunks(ROW_CHUNK))
+        .for_each(|(ys, xs)| {
+            for (yi, xi) in ys.iter_mut().zip(xs) {
+                *yi += alpha * xi;
+            }
+        });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn triplets_sum_duplicates_and_transpose_round_trips() {
+        let m = Csr::from_triplets(2, 3, &[(0, 2, 1.0), (0, 0, 2.0), (0, 2, 0.5), (1, 1, 3.0)]);
+        assert_eq!(m.indptr, vec![0, 2, 3]);
+        assert_eq!(m.indices, vec![0, 2, 1]);
+        assert_eq!(m.values, vec![2.0, 1.5, 3.0]);
+        let t = m.transpose();
+        assert_eq!((t.nrows, t.ncols), (3, 2));
+        let tt = t.transpose();
+        assert_eq!(tt.indptr, m.indptr);
+        assert_eq!(tt.indices, m.indices);
+        assert_eq!(tt.values, m.values);
+        let mut y = vec![0.0; 2];
+        m.matvec(&[1.0, 2.0, 4.0], &mut y);
+        assert_eq!(y, vec![8.0, 6.0]);
+    }
+}

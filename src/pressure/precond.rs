@@ -1,0 +1,40 @@
+//! Preconditioners for the Krylov solvers: z = M⁻¹ r with M ≈ A.
+
+use super::csr::{Csr, ROW_CHUNK};
+use rayon::prelude::*;
+
+/// An approximate inverse of the pressure matrix, applied once per Krylov iteration.
+pub trait Preconditioner: Send + Sync {
+    /// z ← M⁻¹ r. `z` has the length of `r`; its previous contents are overwritten.
+    fn apply(&self, r: &[f64], z: &mut [f64]);
+}
+
+/// Jacobi (diagonal) preconditioner: M = diag(A).
+pub struct Jacobi {
+    inv_diag: Vec<f64>,
+}
+
+impl Jacobi {
+    /// Builds the preconditioner from the matrix diagonal (rows with a zero diagonal get 1).
+    pub fn new(a: &Csr) -> Self {
+        let inv_diag = a
+            .diagonal()
+            .into_iter()
+            .map(|d| if d != 0.0 { 1.0 / d } else { 1.0 })
+            .collect();
+        Jacobi { inv_diag }
+    }
+}
+
+impl Preconditioner for Jacobi {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        z.par_chunks_mut(ROW_CHUNK)
+            .zip(r.par_chunks(ROW_CHUNK))
+            .zip(self.inv_diag.par_chunks(ROW_CHUNK))
+            .for_each(|((zs, rs), ds)| {
+                for ((zi, ri), di) in zs.iter_mut().zip(rs).zip(ds) {
+                    *zi = ri * di;
+                }
+            });
+    }
+}
