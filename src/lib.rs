@@ -1,4 +1,23 @@
-//! `mps`: the improved Moving Particle Semi-implicit method for violent free-surface flow.
+//! `mps`: the improved Moving Particle Semi-implicit (MPS) method of MLParticle-SJTU for violent
+//! free-surface flow, in two dimensions.
+//!
+//! The modules follow the method: [`kernel`] (eq. 4 and the reference constants), [`neighbors`]
+//! (cell-linked list), [`operators`] (eqs. 3, 5–8, 10), [`surface`] (eqs. 10–11),
+//! [`pressure`] (eq. 9: assembly and solvers), [`boundary`] (walls), [`step`] (one time step in
+//! the method's order), [`case`] (the case file), [`simulation`] (a run) and [`output`].
 #![warn(missing_docs)]
 
+pub mod bench;
+pub mod boundary;
+pub mod case;
+pub mod collision;
+pub mod kernel;
+pub mod math;
+pub mod neighbors;
+pub mod operators;
+pub mod output;
+pub mod particles;
 pub mod pressure;
+pub mod simulation;
+pub mod step;
+pub mod surface;

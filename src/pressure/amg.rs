@@ -1,1 +1,1769 @@
-//! placeholder
+//! Smoothed-aggregation algebraic multigrid (SA-AMG), used as a preconditioner for CG on the
+//! pressure Poisson matrix.
+//!
+//! The hierarchy `A_0 = A, A_1, …, A_L` is built from the matrix alone:
+//!
+//! 1. **Strength of connection.** Row `i` is strongly connected to `j ≠ i` when
+//!    `|a_ij| ≥ θ √|a_ii a_jj|` (θ = [`AmgOptions::strength_threshold`]). The test is evaluated
+//!    on the fly from `√|a_ii|`, so the strength graph is never stored.
+//! 2. **Aggregation** (greedy, Vaněk–Mandel–Brezina), sequential in row order and therefore
+//!    deterministic. Pass 1: every node whose strong neighbours are all still free becomes a
+//!    root and forms an aggregate with them. Pass 2: every node left over joins the pass-1
+//!    aggregate of its strongest aggregated strong neighbour. Pass 3: each node still free
+//!    forms a new aggregate with its free strong neighbours; a node without strong neighbours
+//!    becomes a singleton aggregate.
+//! 3. **Tentative prolongator** `T` (n × n_agg): the near-null space of the Laplacian is the
+//!    constant vector, restricted to each aggregate and normalised,
+//!    `T_iJ = 1/√|𝒜_J|` if `i ∈ 𝒜_J`, 0 otherwise, so that `TᵀT = I`.
+//! 4. **Prolongator smoothing.** `P = (I − ω D_F⁻¹ A_F) T` with `ω = 4 / (3 ρ(D_F⁻¹ A_F))`.
+//!    `A_F` is the filtered matrix: weak off-diagonal entries are dropped and lumped onto the
+//!    diagonal, `a^F_ii = a_ii + Σ_{j weak} a_ij`, which keeps `A_F 1 = A 1` and keeps `P`
+//!    sparse. `ρ` is the Gershgorin bound `max_i Σ_j |a^F_ij| / a^F_ii` (one pass, an upper
+//!    bound, exactly 2 on the diagonally dominant fine level).
+//! 5. **Galerkin coarse operator** `A_c = Pᵀ A P`, computed as `R (A P)` with `R = Pᵀ` by two
+//!    row-wise sparse products (Gustavson: a dense accumulator per worker, rows in parallel,
+//!    each row accumulated in a fixed order, so the result is bit-identical for any number of
+//!    threads), columns sorted.
+//! 6. Coarsening stops when a level has at most [`AmgOptions::coarse_size`] rows, after
+//!    [`AmgOptions::max_levels`] levels, or when aggregation no longer reduces the size. The
+//!    **coarsest level** is solved exactly by a dense Cholesky factorisation `A_L = L Lᵀ`; if
+//!    the factorisation meets a non-positive pivot (matrix not numerically SPD), or the level
+//!    is too large for a dense factorisation, a fixed number of damped-Jacobi sweeps from zero
+//!    is used instead.
+//!
+//! **V-cycle** (`z = M⁻¹ r`, zero initial guess), on level ℓ with right-hand side `b`:
+//! ```text
+//! x ← S^ν(b, 0)                   ν pre-smoothing sweeps from zero
+//! b_c ← R (b − A x)               restriction with R = Pᵀ
+//! x_c ← V-cycle on level ℓ+1 (or exact solve on the coarsest level)
+//! x ← x + P x_c                   coarse-grid correction
+//! x ← S^ν(b, x)                   ν post-smoothing sweeps
+//! ```
+//! The smoother is Chebyshev (default) or damped Jacobi, both polynomials in `D⁻¹A` and hence
+//! self-adjoint in the `A` inner product. With the same number of pre- and post-sweeps, `Pᵀ` as
+//! restriction and an exact (or polynomial) coarsest solve, `M⁻¹` is symmetric, and positive
+//! definite because both smoothers are convergent, so it is a valid CG preconditioner.
+//!
+//! * Damped Jacobi: `x ← x + ω_ℓ D⁻¹ (b − A x)` with `ω_ℓ = min(ω, 4/(3 ρ̂_ℓ))`,
+//!   `ω` = [`AmgOptions::smoother_omega`].
+//! * Chebyshev of degree k: the Chebyshev iteration for `D⁻¹ A` on the interval
+//!   `[α ρ̂_ℓ, ρ̂_ℓ]` (α = 0.3), which damps the upper part of the spectrum uniformly.
+//!
+//! `ρ̂_ℓ` is the Gershgorin bound `max_i Σ_j |a_ij| / a_ii` of `ρ(D⁻¹ A_ℓ)`.
+//!
+//! All smoothing, residual and transfer kernels run over row chunks with rayon; every
+//! reduction is done in a fixed order, so setup and application do not depend on the number
+//! of threads.
+
+use super::csr::{Csr, ROW_CHUNK, dot, norm};
+use super::precond::Preconditioner;
+use rayon::prelude::*;
+use std::sync::Mutex;
+
+/// Marks a node that belongs to no aggregate yet.
+const UNAGGREGATED: u32 = u32::MAX;
+
+/// The coarsest level is factorised densely only up to `max(4 · coarse_size, 1000)` rows;
+/// beyond that (coarsening stalled or `max_levels` reached) Jacobi sweeps are used.
+const DENSE_LIMIT_FACTOR: usize = 4;
+
+/// Damped-Jacobi sweeps used on the coarsest level when the dense factorisation is not used.
+const COARSE_JACOBI_SWEEPS: usize = 10;
+
+/// Safety factor applied to Lanczos estimates of `λ_max(D⁻¹A)` (which are from below).
+const LANCZOS_SAFETY: f64 = 1.1;
+
+/// Parameters of the SA-AMG hierarchy and V-cycle.
+#[derive(Clone, Debug)]
+pub struct AmgOptions {
+    /// Strength threshold θ: `j` is a strong neighbour of `i` when `|a_ij| ≥ θ √|a_ii a_jj|`.
+    pub strength_threshold: f64,
+    /// Maximum number of levels, the finest included.
+    pub max_levels: usize,
+    /// A level with at most this many rows is the coarsest one and is solved directly.
+    pub coarse_size: usize,
+    /// Smoothing sweeps before the coarse-grid correction.
+    pub presmooth: usize,
+    /// Smoothing sweeps after the coarse-grid correction; must equal `presmooth` for the
+    /// V-cycle to be symmetric (required by CG).
+    pub postsmooth: usize,
+    /// Damped-Jacobi weight ω for a level with `ρ(D⁻¹A) = 2`; a level with spectral-radius
+    /// estimate `ρ̂` uses `2ω/ρ̂` (only used by [`Smoother::Jacobi`]).
+    pub smoother_omega: f64,
+    /// The relaxation used on every level but the coarsest.
+    pub smoother: Smoother,
+}
+
+/// Relaxation method of the V-cycle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Smoother {
+    /// Damped Jacobi, `x ← x + ω D⁻¹ (b − A x)`, one matrix–vector product per sweep.
+    Jacobi,
+    /// Chebyshev polynomial in `D⁻¹A` of the given degree (≥ 1) per sweep, one matrix–vector
+    /// product per degree.
+    Chebyshev(usize),
+}
+
+impl Default for AmgOptions {
+    fn default() -> Self {
+        AmgOptions {
+            strength_threshold: 0.08,
+            max_levels: 20,
+            coarse_size: 400,
+            presmooth: 1,
+            postsmooth: 1,
+            smoother_omega: 2.0 / 3.0,
+            smoother: Smoother::Chebyshev(2),
+        }
+    }
+}
+
+/// Setup choices that are not part of the public options; the tests vary them to measure.
+#[derive(Clone, Copy, Debug)]
+struct Knobs {
+    /// Smooth the prolongator with the filtered matrix `A_F` instead of `A`.
+    filter: bool,
+    /// Lanczos steps for the smoother's `ρ(D⁻¹A)`; 0 selects the Gershgorin bound.
+    rho_smoother: usize,
+    /// Lanczos steps for the prolongator's `ρ(D_F⁻¹A_F)`; 0 selects the Gershgorin bound.
+    rho_prolongator: usize,
+    /// Lower end of the Chebyshev interval as a fraction α of its upper end.
+    cheb_lower: f64,
+}
+
+impl Default for Knobs {
+    fn default() -> Self {
+        Knobs {
+            filter: true,
+            rho_smoother: 0,
+            rho_prolongator: 0,
+            cheb_lower: 0.3,
+        }
+    }
+}
+
+/// One level of the hierarchy.
+struct Level {
+    /// The operator on this level.
+    a: Csr,
+    /// `1 / a_ii` (1 where the diagonal vanishes).
+    inv_diag: Vec<f64>,
+    /// Upper estimate `ρ̂` of `ρ(D⁻¹A)` on this level.
+    rho: f64,
+    /// Transfer to the next coarser level; `None` on the coarsest level.
+    transfer: Option<Transfer>,
+}
+
+/// Prolongation `P` (fine × coarse) and restriction `R = Pᵀ`.
+struct Transfer {
+    p: Csr,
+    r: Csr,
+}
+
+/// What [`coarsen`] produces for one level.
+struct LevelSetup {
+    inv_diag: Vec<f64>,
+    rho: f64,
+    /// Transfer operators and the Galerkin operator of the next level, unless this level is
+    /// the coarsest.
+    next: Option<(Transfer, Csr)>,
+}
+
+/// How the coarsest level is solved.
+enum CoarseSolver {
+    /// Exact solve with a dense Cholesky factor.
+    Cholesky(DenseCholesky),
+    /// A fixed number of damped-Jacobi sweeps from zero with weight `omega`.
+    Jacobi { sweeps: usize, omega: f64 },
+}
+
+/// Work vectors of one level, allocated once at setup.
+struct Work {
+    /// Right-hand side (empty on the finest level, where the caller's `r` is used).
+    b: Vec<f64>,
+    /// Solution (empty on the finest level, where the caller's `z` is used).
+    x: Vec<f64>,
+    /// Residual / scratch.
+    t: Vec<f64>,
+    /// Scratch (Chebyshev direction).
+    s: Vec<f64>,
+}
+
+/// Smoothed-aggregation AMG hierarchy; [`Preconditioner::apply`] performs one V-cycle.
+pub struct Amg {
+    levels: Vec<Level>,
+    coarse: CoarseSolver,
+    smoother: Smoother,
+    omega: f64,
+    cheb_lower: f64,
+    presmooth: usize,
+    postsmooth: usize,
+    work: Mutex<Vec<Work>>,
+}
+
+impl Amg {
+    /// Builds the hierarchy for the symmetric positive definite matrix `a`.
+    pub fn new(a: &Csr, opts: &AmgOptions) -> Amg {
+        Amg::build(a, opts, Knobs::default())
+    }
+
+    fn build(a: &Csr, opts: &AmgOptions, knobs: Knobs) -> Amg {
+        assert_eq!(a.nrows, a.ncols, "AMG needs a square matrix");
+        let mut levels: Vec<Level> = Vec::new();
+        // The finest level needs its own copy of `a`; the copy (memory bound) overlaps the
+        // sequential aggregation of the first level.
+        let (setup, copy) = rayon::join(|| coarsen(a, 0, opts, &knobs), || a.clone());
+        let (mut a_level, mut setup) = (copy, setup);
+        loop {
+            let next = setup.next.take();
+            let (transfer, coarse_a) = match next {
+                Some((t, c)) => (Some(t), Some(c)),
+                None => (None, None),
+            };
+            levels.push(Level {
+                a: a_level,
+                inv_diag: setup.inv_diag,
+                rho: setup.rho,
+                transfer,
+            });
+            match coarse_a {
+                Some(c) => {
+                    setup = coarsen(&c, levels.len(), opts, &knobs);
+                    a_level = c;
+                }
+                None => break,
+            }
+        }
+
+        let last = levels.last().expect("at least one level");
+        let dense_limit = (DENSE_LIMIT_FACTOR * opts.coarse_size).max(1000);
+        let coarse = (last.a.nrows <= dense_limit)
+            .then(|| DenseCholesky::factor(&last.a))
+            .flatten()
+            .map_or(
+                CoarseSolver::Jacobi {
+                    sweeps: COARSE_JACOBI_SWEEPS,
+                    omega: 1.0 / last.rho,
+                },
+                CoarseSolver::Cholesky,
+            );
+
+        let mut amg = Amg {
+            levels,
+            coarse,
+            smoother: opts.smoother,
+            omega: opts.smoother_omega,
+            cheb_lower: knobs.cheb_lower,
+            presmooth: opts.presmooth,
+            postsmooth: opts.postsmooth,
+            work: Mutex::new(Vec::new()),
+        };
+        amg.work = Mutex::new(amg.alloc_work());
+        amg
+    }
+
+    /// Number of levels, the finest and the coarsest included.
+    pub fn levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Operator complexity `Σ_ℓ nnz(A_ℓ) / nnz(A_0)`.
+    pub fn operator_complexity(&self) -> f64 {
+        let total: usize = self.levels.iter().map(|l| l.a.nnz()).sum();
+        total as f64 / self.levels[0].a.nnz().max(1) as f64
+    }
+
+    /// Number of rows of each level, finest first.
+    pub fn level_sizes(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.a.nrows).collect()
+    }
+
+    fn alloc_work(&self) -> Vec<Work> {
+        self.levels
+            .iter()
+            .enumerate()
+            .map(|(l, lev)| {
+                let n = lev.a.nrows;
+                let m = if l == 0 { 0 } else { n };
+                Work {
+                    b: vec![0.0; m],
+                    x: vec![0.0; m],
+                    t: vec![0.0; n],
+                    s: vec![0.0; n],
+                }
+            })
+            .collect()
+    }
+
+    /// One V-cycle on level `l` for `A_l x = b` from `x = 0` (the input `x` is overwritten):
+    /// pre-smooth, restrict the residual `b_c = R (b − A x)`, recurse, correct
+    /// `x ← x + P x_c`, post-smooth. `t`, `s` are this level's scratch vectors and `deeper`
+    /// the work of the coarser levels.
+    fn vcycle(
+        &self,
+        l: usize,
+        b: &[f64],
+        x: &mut [f64],
+        t: &mut [f64],
+        s: &mut [f64],
+        deeper: &mut [Work],
+    ) {
+        let lev = &self.levels[l];
+        let Some(tr) = &lev.transfer else {
+            self.coarse_solve(lev, b, x, t);
+            return;
+        };
+        self.smooth(lev, b, x, t, s, self.presmooth, true);
+        residual(&lev.a, b, x, t);
+        let (w, rest) = deeper.split_first_mut().expect("work for every level");
+        tr.r.matvec(t, &mut w.b);
+        self.vcycle(l + 1, &w.b, &mut w.x, &mut w.t, &mut w.s, rest);
+        prolong_add(&tr.p, &w.x, x);
+        self.smooth(lev, b, x, t, s, self.postsmooth, false);
+    }
+
+    /// Applies `sweeps` smoothing steps to `A x = b`; with `zero_init` the incoming `x` is
+    /// taken to be zero (and its contents ignored).
+    #[allow(clippy::too_many_arguments)]
+    fn smooth(
+        &self,
+        lev: &Level,
+        b: &[f64],
+        x: &mut [f64],
+        t: &mut [f64],
+        s: &mut [f64],
+        sweeps: usize,
+        zero_init: bool,
+    ) {
+        if sweeps == 0 && zero_init {
+            x.par_iter_mut().for_each(|v| *v = 0.0);
+        }
+        for k in 0..sweeps {
+            let zero = zero_init && k == 0;
+            match self.smoother {
+                Smoother::Jacobi => {
+                    let omega = 2.0 * self.omega / lev.rho;
+                    jacobi(&lev.a, &lev.inv_diag, omega, b, x, t, zero);
+                }
+                Smoother::Chebyshev(degree) => {
+                    let (lo, hi) = (self.cheb_lower * lev.rho, lev.rho);
+                    chebyshev(&lev.a, &lev.inv_diag, lo, hi, degree, b, x, t, s, zero);
+                }
+            }
+        }
+    }
+
+    /// Solves on the coarsest level: `x = A_L⁻¹ b` (Cholesky) or Jacobi sweeps from zero.
+    fn coarse_solve(&self, lev: &Level, b: &[f64], x: &mut [f64], t: &mut [f64]) {
+        match &self.coarse {
+            CoarseSolver::Cholesky(chol) => {
+                x.copy_from_slice(b);
+                chol.solve(x);
+            }
+            CoarseSolver::Jacobi { sweeps, omega } => {
+                for k in 0..*sweeps {
+                    jacobi(&lev.a, &lev.inv_diag, *omega, b, x, t, k == 0);
+                }
+            }
+        }
+    }
+}
+
+impl Preconditioner for Amg {
+    /// z ← M⁻¹ r: one V-cycle from a zero initial guess.
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        assert_eq!(r.len(), self.levels[0].a.nrows);
+        assert_eq!(z.len(), r.len());
+        // The preallocated work vectors serve one caller at a time; a concurrent caller gets
+        // its own (allocated) set instead of waiting.
+        let mut fresh;
+        let mut guard = self.work.try_lock().ok();
+        let work: &mut Vec<Work> = match guard.as_deref_mut() {
+            Some(w) => w,
+            None => {
+                fresh = self.alloc_work();
+                &mut fresh
+            }
+        };
+        let (w0, deeper) = work.split_first_mut().expect("at least one level");
+        self.vcycle(0, r, z, &mut w0.t, &mut w0.s, deeper);
+    }
+}
+
+/// Setup of level `l` with matrix `a`: smoother data, and unless `a` is to be the coarsest
+/// level, strength → aggregation → tentative and smoothed prolongator → Galerkin product.
+fn coarsen(a: &Csr, l: usize, opts: &AmgOptions, knobs: &Knobs) -> LevelSetup {
+    let n = a.nrows;
+    let (diag, gersh) = diagonal_and_gershgorin(a);
+    let inv_diag: Vec<f64> = diag
+        .iter()
+        .map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 })
+        .collect();
+    let rho = if knobs.rho_smoother == 0 {
+        gersh
+    } else {
+        lanczos_max(a, &inv_diag, knobs.rho_smoother).min(gersh)
+    };
+    let mut setup = LevelSetup {
+        inv_diag,
+        rho,
+        next: None,
+    };
+    if n <= opts.coarse_size || l + 1 >= opts.max_levels.max(1) {
+        return setup;
+    }
+    let af = strength(a, &diag, opts.strength_threshold);
+    let (agg, nagg) = aggregate(&af);
+    if nagg == 0 || nagg >= n {
+        return setup;
+    }
+    let t = tentative_prolongator(&agg, nagg);
+    let p = if knobs.filter {
+        smooth_prolongator(&af, &t, knobs.rho_prolongator)
+    } else {
+        smooth_prolongator(a, &t, knobs.rho_prolongator)
+    };
+    let (r, ap) = rayon::join(|| p.transpose(), || spgemm(a, &p));
+    let ac = spgemm(&r, &ap);
+    drop(ap);
+    setup.next = Some((Transfer { p, r }, ac));
+    setup
+}
+
+/// The diagonal of `a` and the Gershgorin bound `max_i Σ_j |a_ij| / |a_ii|` of `ρ(D⁻¹A)`,
+/// in one pass.
+fn diagonal_and_gershgorin(a: &Csr) -> (Vec<f64>, f64) {
+    let mut diag = vec![0.0; a.nrows];
+    let bound = diag
+        .par_chunks_mut(ROW_CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut bound: f64 = 0.0;
+            for (k, d) in chunk.iter_mut().enumerate() {
+                let i = c * ROW_CHUNK + k;
+                let (cols, vals) = a.row(i);
+                let mut sum = 0.0;
+                for (&j, &v) in cols.iter().zip(vals) {
+                    sum += v.abs();
+                    if j as usize == i {
+                        *d = v;
+                    }
+                }
+                if *d != 0.0 {
+                    bound = bound.max(sum / d.abs());
+                }
+            }
+            bound
+        })
+        .reduce(|| 0.0, f64::max);
+    (diag, if bound > 0.0 { bound } else { 1.0 })
+}
+
+/// Strength of connection: `j ≠ i` is a strong neighbour of `i` when
+/// `|a_ij| ≥ θ √|a_ii| √|a_jj|`. The strength graph is returned as the *filtered matrix*
+/// `A_F`: the strong off-diagonal entries of `A`, with the weak ones lumped onto the diagonal,
+/// `a^F_ii = a_ii + Σ_{j weak} a_ij` (so `A_F 1 = A 1`). The off-diagonal pattern of `A_F` is
+/// the strength graph.
+fn strength(a: &Csr, diag: &[f64], theta: f64) -> Csr {
+    let sqrt_diag: Vec<f64> = diag.iter().map(|d| d.abs().sqrt()).collect();
+    build_rows(
+        a.nrows,
+        a.ncols,
+        || (),
+        |_, i, idx, val| {
+            let (cols, vals) = a.row(i);
+            let start = idx.len();
+            let threshold = theta * sqrt_diag[i];
+            let mut lumped = 0.0;
+            let mut diag_pos = usize::MAX;
+            idx.reserve(cols.len());
+            val.reserve(cols.len());
+            for (&j, &v) in cols.iter().zip(vals) {
+                let ju = j as usize;
+                if ju == i {
+                    diag_pos = idx.len();
+                    idx.push(j);
+                    val.push(v);
+                } else if v.abs() >= threshold * sqrt_diag[ju] {
+                    idx.push(j);
+                    val.push(v);
+                } else {
+                    lumped += v;
+                }
+            }
+            if diag_pos == usize::MAX {
+                // No stored diagonal: insert one for the lumped weak entries.
+                let pos = start + idx[start..].partition_point(|&j| (j as usize) < i);
+                idx.insert(pos, i as u32);
+                val.insert(pos, lumped);
+            } else {
+                val[diag_pos] += lumped;
+            }
+        },
+    )
+}
+
+/// Greedy aggregation on the strength graph (the off-diagonal pattern of `af`), three passes
+/// in row order:
+/// 1. a node whose strong neighbours `N_i` are all free becomes a root: `𝒜 = {i} ∪ N_i`;
+/// 2. a node left over joins the pass-1 aggregate of its strongest neighbour (max `|a_ij|`);
+/// 3. a node still free forms an aggregate with its free strong neighbours (a node without
+///    strong neighbours becomes a singleton).
+///
+/// Returns the aggregate of every node and the number of aggregates.
+fn aggregate(af: &Csr) -> (Vec<u32>, usize) {
+    let n = af.nrows;
+    let mut agg = vec![UNAGGREGATED; n];
+    let mut nagg: u32 = 0;
+
+    // Pass 1: roots whose whole strong neighbourhood is free.
+    for i in 0..n {
+        if agg[i] != UNAGGREGATED {
+            continue;
+        }
+        let (cols, _) = af.row(i);
+        if cols.len() > 1 && cols.iter().all(|&j| agg[j as usize] == UNAGGREGATED) {
+            for &j in cols {
+                agg[j as usize] = nagg;
+            }
+            nagg += 1;
+        }
+    }
+
+    // Pass 2: attach leftovers to the pass-1 aggregate of their strongest strong neighbour.
+    let pass1 = agg.clone();
+    for i in 0..n {
+        if pass1[i] != UNAGGREGATED {
+            continue;
+        }
+        let (cols, vals) = af.row(i);
+        let mut best = (UNAGGREGATED, 0.0);
+        for (&j, &v) in cols.iter().zip(vals) {
+            let g = pass1[j as usize];
+            if g != UNAGGREGATED && j as usize != i && v.abs() > best.1 {
+                best = (g, v.abs());
+            }
+        }
+        agg[i] = best.0;
+    }
+
+    // Pass 3: new aggregates from what is left (singletons for isolated nodes).
+    for i in 0..n {
+        if agg[i] != UNAGGREGATED {
+            continue;
+        }
+        let (cols, _) = af.row(i);
+        agg[i] = nagg;
+        for &j in cols {
+            if agg[j as usize] == UNAGGREGATED {
+                agg[j as usize] = nagg;
+            }
+        }
+        nagg += 1;
+    }
+    (agg, nagg as usize)
+}
+
+/// Tentative prolongator from the aggregates: `T_iJ = 1/√|𝒜_J|` for `i ∈ 𝒜_J` (the constant
+/// near-null-space vector restricted to each aggregate, columns of unit norm: `TᵀT = I`).
+fn tentative_prolongator(agg: &[u32], nagg: usize) -> Csr {
+    let mut size = vec![0u32; nagg];
+    for &g in agg {
+        size[g as usize] += 1;
+    }
+    let scale: Vec<f64> = size.iter().map(|&s| 1.0 / (s as f64).sqrt()).collect();
+    Csr {
+        nrows: agg.len(),
+        ncols: nagg,
+        indptr: (0..=agg.len()).collect(),
+        indices: agg.to_vec(),
+        values: agg.iter().map(|&g| scale[g as usize]).collect(),
+    }
+}
+
+/// Smoothed prolongator `P = (I − ω D⁻¹ M) T` with `ω = 4 / (3 ρ(D⁻¹M))`, where `M` is the
+/// filtered matrix `A_F` (or `A`) and `D = diag(M)`. `ρ` is the Gershgorin bound
+/// (`lanczos_steps == 0`) or a Lanczos estimate. `T` has one entry per row, so row `i` of `P`,
+/// `P_i = T_i − (ω/m_ii) Σ_j m_ij T_j`, gathers the few aggregates around `i`.
+fn smooth_prolongator(m: &Csr, t: &Csr, lanczos_steps: usize) -> Csr {
+    let (diag, gersh) = diagonal_and_gershgorin(m);
+    let inv_diag: Vec<f64> = diag
+        .iter()
+        .map(|&d| if d > 0.0 { 1.0 / d } else { 0.0 })
+        .collect();
+    let rho = if lanczos_steps == 0 {
+        gersh
+    } else {
+        lanczos_max(m, &inv_diag, lanczos_steps).min(gersh)
+    };
+    let omega = 4.0 / (3.0 * rho);
+    build_rows(
+        m.nrows,
+        t.ncols,
+        || Accumulator::new(t.ncols),
+        |acc, i, idx, val| {
+            if inv_diag[i] == 0.0 {
+                // No usable diagonal (an isolated node): keep the tentative row.
+                idx.push(t.indices[i]);
+                val.push(t.values[i]);
+                return;
+            }
+            let s = omega * inv_diag[i];
+            let (cols, vals) = m.row(i);
+            acc.add_all(cols.iter().zip(vals).map(|(&j, &v)| {
+                let j = j as usize;
+                let c = if j == i { 1.0 - omega } else { -s * v };
+                (t.indices[j], c * t.values[j])
+            }));
+            acc.drain_into(idx, val);
+        },
+    )
+}
+
+/// Dense accumulator of one sparse row, reused across the rows handled by one worker.
+/// Adding is branch-free: every column is written to `cols`, but the length only advances the
+/// first time a column is seen.
+struct Accumulator {
+    values: Vec<f64>,
+    used: Vec<bool>,
+    cols: Vec<u32>,
+    len: usize,
+}
+
+impl Accumulator {
+    fn new(ncols: usize) -> Self {
+        Accumulator {
+            values: vec![0.0; ncols],
+            used: vec![false; ncols],
+            cols: vec![0; ncols + 1],
+            len: 0,
+        }
+    }
+
+    /// `row_j ← row_j + v` for every term `(j, v)`.
+    #[inline]
+    fn add_all(&mut self, terms: impl IntoIterator<Item = (u32, f64)>) {
+        let (values, used, cols) = (&mut self.values[..], &mut self.used[..], &mut self.cols[..]);
+        let mut len = self.len;
+        for (j, v) in terms {
+            let ju = j as usize;
+            cols[len] = j;
+            len += !used[ju] as usize;
+            used[ju] = true;
+            values[ju] += v;
+        }
+        self.len = len;
+    }
+
+    /// Appends the accumulated row with sorted columns and resets the accumulator.
+    fn drain_into(&mut self, idx: &mut Vec<u32>, val: &mut Vec<f64>) {
+        let cols = &mut self.cols[..self.len];
+        cols.sort_unstable();
+        for &j in cols.iter() {
+            let ju = j as usize;
+            idx.push(j);
+            val.push(self.values[ju]);
+            self.values[ju] = 0.0;
+            self.used[ju] = false;
+        }
+        self.len = 0;
+    }
+}
+
+/// Sparse product `C = A B`, row by row: `C_i = Σ_k a_ik B_k` (Gustavson), the terms of each
+/// row summed in the storage order of `A_i` and `B_k`. The Galerkin operator is
+/// `A_c = Pᵀ A P = R (A P)`, two such products.
+fn spgemm(a: &Csr, b: &Csr) -> Csr {
+    assert_eq!(a.ncols, b.nrows);
+    build_rows(
+        a.nrows,
+        b.ncols,
+        || Accumulator::new(b.ncols),
+        |acc, i, idx, val| {
+            let (acols, avals) = a.row(i);
+            for (&k, &aik) in acols.iter().zip(avals) {
+                let (bcols, bvals) = b.row(k as usize);
+                acc.add_all(bcols.iter().zip(bvals).map(|(&j, &bkj)| (j, aik * bkj)));
+            }
+            acc.drain_into(idx, val);
+        },
+    )
+}
+
+/// Galerkin coarse operator `A_c = Pᵀ A P = R (A P)` with `R = Pᵀ`.
+#[cfg(test)]
+fn galerkin(a: &Csr, p: &Csr, r: &Csr) -> Csr {
+    spgemm(r, &spgemm(a, p))
+}
+
+/// Builds a CSR matrix whose rows are produced independently by `fill(state, i, idx, val)`
+/// (which appends row `i` with sorted columns), in parallel over chunks of rows. The output
+/// does not depend on the number of threads.
+fn build_rows<S, I, F>(nrows: usize, ncols: usize, init: I, fill: F) -> Csr
+where
+    S: Send,
+    I: Fn() -> S + Sync + Send,
+    F: Fn(&mut S, usize, &mut Vec<u32>, &mut Vec<f64>) + Sync + Send,
+{
+    let nchunks = nrows.div_ceil(ROW_CHUNK);
+    let mut parts: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> = (0..nchunks)
+        .into_par_iter()
+        .map_init(&init, |state, c| {
+            let lo = c * ROW_CHUNK;
+            let hi = (lo + ROW_CHUNK).min(nrows);
+            let mut ends = Vec::with_capacity(hi - lo);
+            let mut idx = Vec::new();
+            let mut val = Vec::new();
+            for i in lo..hi {
+                fill(state, i, &mut idx, &mut val);
+                ends.push(idx.len());
+            }
+            (ends, idx, val)
+        })
+        .collect();
+
+    let mut indptr = Vec::with_capacity(nrows + 1);
+    indptr.push(0);
+    let mut offset = 0;
+    for (ends, idx, _) in &parts {
+        indptr.extend(ends.iter().map(|e| offset + e));
+        offset += idx.len();
+    }
+    if parts.len() <= 1 {
+        let (_, indices, values) = parts.pop().unwrap_or_default();
+        return Csr {
+            nrows,
+            ncols,
+            indptr,
+            indices,
+            values,
+        };
+    }
+    let mut indices = vec![0u32; offset];
+    let mut values = vec![0.0; offset];
+    let mut islices = Vec::with_capacity(parts.len());
+    let mut vslices = Vec::with_capacity(parts.len());
+    let (mut irest, mut vrest) = (&mut indices[..], &mut values[..]);
+    for (_, idx, _) in &parts {
+        let (ih, it) = std::mem::take(&mut irest).split_at_mut(idx.len());
+        let (vh, vt) = std::mem::take(&mut vrest).split_at_mut(idx.len());
+        islices.push(ih);
+        vslices.push(vh);
+        irest = it;
+        vrest = vt;
+    }
+    islices
+        .into_par_iter()
+        .zip(vslices)
+        .zip(parts.par_iter())
+        .for_each(|((is, vs), (_, idx, val))| {
+            is.copy_from_slice(idx);
+            vs.copy_from_slice(val);
+        });
+    Csr {
+        nrows,
+        ncols,
+        indptr,
+        indices,
+        values,
+    }
+}
+
+/// `out_i ← f(i)` for every row, in parallel over row chunks.
+fn for_rows(out: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
+    out.par_chunks_mut(ROW_CHUNK)
+        .enumerate()
+        .for_each(|(c, chunk)| {
+            let base = c * ROW_CHUNK;
+            for (k, o) in chunk.iter_mut().enumerate() {
+                *o = f(base + k);
+            }
+        });
+}
+
+/// Estimate of `λ_max(D⁻¹A)` by `steps` Lanczos steps on the symmetric `D^{-1/2} A D^{-1/2}`
+/// from a fixed pseudo-random start vector: the largest eigenvalue of the Lanczos tridiagonal
+/// matrix (a lower bound that converges quickly), times a 10 % safety factor.
+fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
+    let n = a.nrows;
+    let scale: Vec<f64> = inv_diag.iter().map(|d| d.abs().sqrt()).collect();
+    let mut v = vec![0.0; n];
+    for_rows(&mut v, |i| {
+        let h = (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let h = (h ^ (h >> 29)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        ((h >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    });
+    let nv = norm(&v);
+    v.par_iter_mut().for_each(|x| *x /= nv);
+    let mut v_prev = vec![0.0; n];
+    let mut sv = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    let (mut alphas, mut betas) = (Vec::new(), Vec::new());
+    let mut beta = 0.0;
+    for _ in 0..steps.min(n) {
+        // w = C v − β v_prev with C = S A S, S = D^{-1/2}.
+        sv.par_iter_mut()
+            .zip(v.par_iter().zip(scale.par_iter()))
+            .for_each(|(o, (x, s))| *o = x * s);
+        for_rows(&mut w, |i| scale[i] * a.row_dot(i, &sv) - beta * v_prev[i]);
+        let alpha = dot(&w, &v);
+        w.par_iter_mut()
+            .zip(v.par_iter())
+            .for_each(|(wi, vi)| *wi -= alpha * vi);
+        alphas.push(alpha);
+        beta = norm(&w);
+        if beta <= 1e-12 * alpha.abs() {
+            break;
+        }
+        betas.push(beta);
+        std::mem::swap(&mut v_prev, &mut v);
+        v.par_iter_mut()
+            .zip(w.par_iter())
+            .for_each(|(vi, wi)| *vi = wi / beta);
+    }
+    betas.truncate(alphas.len().saturating_sub(1));
+    let lambda = tridiagonal_max_eigenvalue(&alphas, &betas);
+    if lambda > 0.0 {
+        LANCZOS_SAFETY * lambda
+    } else {
+        1.0
+    }
+}
+
+/// Largest eigenvalue of the symmetric tridiagonal matrix with diagonal `alpha` and
+/// off-diagonal `beta`, by bisection on the Sturm sequence count.
+fn tridiagonal_max_eigenvalue(alpha: &[f64], beta: &[f64]) -> f64 {
+    if alpha.is_empty() {
+        return 0.0;
+    }
+    // Gershgorin interval of the tridiagonal matrix.
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (k, &a) in alpha.iter().enumerate() {
+        let r = beta.get(k).map_or(0.0, |b| b.abs()) + if k > 0 { beta[k - 1].abs() } else { 0.0 };
+        lo = lo.min(a - r);
+        hi = hi.max(a + r);
+    }
+    // Number of eigenvalues below x.
+    let count_below = |x: f64| {
+        let mut count = 0;
+        let mut q = 1.0;
+        for (k, &a) in alpha.iter().enumerate() {
+            let b2 = if k > 0 {
+                beta[k - 1] * beta[k - 1]
+            } else {
+                0.0
+            };
+            q = a - x - if k > 0 { b2 / q } else { 0.0 };
+            if q == 0.0 {
+                q = -1e-300;
+            }
+            if q < 0.0 {
+                count += 1;
+            }
+        }
+        count
+    };
+    let m = alpha.len();
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if count_below(mid) < m {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo <= 1e-10 * hi.abs() {
+            break;
+        }
+    }
+    hi
+}
+
+/// `r ← b − A x`.
+fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) {
+    for_rows(r, |i| b[i] - a.row_dot(i, x));
+}
+
+/// `x ← x + P x_c` (prolongation of the coarse correction).
+fn prolong_add(p: &Csr, xc: &[f64], x: &mut [f64]) {
+    x.par_chunks_mut(ROW_CHUNK)
+        .enumerate()
+        .for_each(|(c, chunk)| {
+            let base = c * ROW_CHUNK;
+            for (k, xi) in chunk.iter_mut().enumerate() {
+                *xi += p.row_dot(base + k, xc);
+            }
+        });
+}
+
+/// One damped-Jacobi sweep `x ← x + ω D⁻¹ (b − A x)`; with `zero` the incoming `x` is
+/// taken as zero, so the sweep is just `x ← ω D⁻¹ b`. `t` is scratch.
+fn jacobi(
+    a: &Csr,
+    inv_diag: &[f64],
+    omega: f64,
+    b: &[f64],
+    x: &mut [f64],
+    t: &mut [f64],
+    zero: bool,
+) {
+    if zero {
+        for_rows(x, |i| omega * inv_diag[i] * b[i]);
+        return;
+    }
+    residual(a, b, x, t);
+    x.par_chunks_mut(ROW_CHUNK)
+        .zip(t.par_chunks(ROW_CHUNK))
+        .zip(inv_diag.par_chunks(ROW_CHUNK))
+        .for_each(|((xs, ts), ds)| {
+            for ((xi, ti), di) in xs.iter_mut().zip(ts).zip(ds) {
+                *xi += omega * di * ti;
+            }
+        });
+}
+
+/// One Chebyshev smoothing step of the given degree for `D⁻¹A` on `[lo, hi]`
+/// (Saad, *Iterative Methods*, Alg. 12.1): with `θ = (hi+lo)/2`, `δ = (hi−lo)/2`,
+/// `σ = θ/δ`, `ρ_0 = 1/σ`,
+/// ```text
+/// r ← D⁻¹(b − A x),  d ← r / θ
+/// repeat degree−1 times:  x ← x + d;  r ← r − D⁻¹ A d;
+///                         ρ_1 = 1/(2σ − ρ_0);  d ← ρ_1 ρ_0 d + (2ρ_1/δ) r;  ρ_0 ← ρ_1
+/// x ← x + d
+/// ```
+/// The error is multiplied by the scaled Chebyshev polynomial `T_k((θ−λ)/δ)/T_k(θ/δ)` of
+/// `λ = D⁻¹A`. With `zero` the incoming `x` is taken as zero. `r`, `d` are scratch.
+#[allow(clippy::too_many_arguments)]
+fn chebyshev(
+    a: &Csr,
+    inv_diag: &[f64],
+    lo: f64,
+    hi: f64,
+    degree: usize,
+    b: &[f64],
+    x: &mut [f64],
+    r: &mut [f64],
+    d: &mut [f64],
+    zero: bool,
+) {
+    let theta = 0.5 * (hi + lo);
+    let delta = 0.5 * (hi - lo);
+    let sigma = theta / delta;
+    let mut rho0 = 1.0 / sigma;
+    if zero {
+        for_rows(r, |i| inv_diag[i] * b[i]);
+    } else {
+        for_rows(r, |i| inv_diag[i] * (b[i] - a.row_dot(i, x)));
+    }
+    d.par_iter_mut()
+        .zip(r.par_iter())
+        .for_each(|(di, ri)| *di = ri / theta);
+    let mut x_is_zero = zero;
+    for _ in 1..degree.max(1) {
+        {
+            let d: &[f64] = d;
+            r.par_chunks_mut(ROW_CHUNK)
+                .enumerate()
+                .for_each(|(c, chunk)| {
+                    let base = c * ROW_CHUNK;
+                    for (k, ri) in chunk.iter_mut().enumerate() {
+                        let i = base + k;
+                        *ri -= inv_diag[i] * a.row_dot(i, d);
+                    }
+                });
+        }
+        let rho1 = 1.0 / (2.0 * sigma - rho0);
+        let (c1, c2) = (rho1 * rho0, 2.0 * rho1 / delta);
+        x.par_chunks_mut(ROW_CHUNK)
+            .zip(d.par_chunks_mut(ROW_CHUNK))
+            .zip(r.par_chunks(ROW_CHUNK))
+            .for_each(|((xs, ds), rs)| {
+                for ((xi, di), ri) in xs.iter_mut().zip(ds.iter_mut()).zip(rs) {
+                    *xi = if x_is_zero { *di } else { *xi + *di };
+                    *di = c1 * *di + c2 * ri;
+                }
+            });
+        x_is_zero = false;
+        rho0 = rho1;
+    }
+    x.par_iter_mut().zip(d.par_iter()).for_each(|(xi, di)| {
+        *xi = if x_is_zero { *di } else { *xi + di };
+    });
+}
+
+/// Dense Cholesky factor `A = L Lᵀ` of a small SPD matrix, `L` stored row-major.
+struct DenseCholesky {
+    n: usize,
+    l: Vec<f64>,
+}
+
+/// `Σ_k a_k b_k` with eight independent partial sums (fixed order, so deterministic).
+#[inline]
+fn dense_dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut s = [0.0; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            s[k] += x[k] * y[k];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    ((s[0] + s[4]) + (s[1] + s[5])) + ((s[2] + s[6]) + (s[3] + s[7])) + tail
+}
+
+impl DenseCholesky {
+    /// Factorises `a` row by row, `l_ij = (a_ij − Σ_{k<j} l_ik l_jk) / l_jj`,
+    /// `l_ii = √(a_ii − Σ_{k<i} l_ik²)`; `None` when a pivot is not positive (relative to
+    /// `a_ii`), i.e. the matrix is not numerically SPD.
+    fn factor(a: &Csr) -> Option<DenseCholesky> {
+        let n = a.nrows;
+        let mut l = vec![0.0; n * n];
+        for i in 0..n {
+            let (cols, vals) = a.row(i);
+            for (&j, &v) in cols.iter().zip(vals) {
+                if (j as usize) <= i {
+                    l[i * n + j as usize] = v;
+                }
+            }
+        }
+        for i in 0..n {
+            for j in 0..=i {
+                let s = l[i * n + j] - dense_dot(&l[i * n..i * n + j], &l[j * n..j * n + j]);
+                if i == j {
+                    let aii = l[i * n + i];
+                    if !(s > 1e-13 * aii.abs()) || !s.is_finite() {
+                        return None;
+                    }
+                    l[i * n + i] = s.sqrt();
+                } else {
+                    l[i * n + j] = s / l[j * n + j];
+                }
+            }
+        }
+        Some(DenseCholesky { n, l })
+    }
+
+    /// `x ← A⁻¹ x` by the triangular solves `L y = x`, `Lᵀ x = y`.
+    fn solve(&self, x: &mut [f64]) {
+        let (n, l) = (self.n, &self.l);
+        for i in 0..n {
+            let s = dense_dot(&l[i * n..i * n + i], &x[..i]);
+            x[i] = (x[i] - s) / l[i * n + i];
+        }
+        for i in (0..n).rev() {
+            x[i] /= l[i * n + i];
+            let xi = x[i];
+            for (xk, lik) in x[..i].iter_mut().zip(&l[i * n..i * n + i]) {
+                *xk -= lik * xi;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pressure::csr::{axpy, dot, norm};
+    use crate::pressure::precond::Jacobi;
+    use std::time::Instant;
+
+    /// Particle-method Laplacian on an `n × n` unit lattice with the kernel
+    /// `w(r) = re/(0.85 r + 0.15 re) − 1`, `re = 2.1`; the top row is Dirichlet (eliminated,
+    /// only adding to the diagonal), the other sides Neumann.
+    fn lattice(n: usize) -> Csr {
+        let re: f64 = 2.1;
+        let w = |r: f64| re / (0.85 * r + 0.15 * re) - 1.0;
+        let rows = n - 1; // unknown rows y = 0..n-2
+        let id = |x: usize, y: usize| y * n + x;
+        let mut a = Csr::with_capacity(rows * n, rows * n, rows * n * 13);
+        for y in 0..rows {
+            for x in 0..n {
+                let mut entries: Vec<(u32, f64)> = Vec::new();
+                let mut diag = 0.0;
+                for dy in -2i64..=2 {
+                    for dx in -2i64..=2 {
+                        let r = ((dx * dx + dy * dy) as f64).sqrt();
+                        if r == 0.0 || r >= re {
+                            continue;
+                        }
+                        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                        if nx < 0 || ny < 0 || nx >= n as i64 || ny >= n as i64 {
+                            continue;
+                        }
+                        let wij = w(r);
+                        diag += wij;
+                        if (ny as usize) < rows {
+                            entries.push((id(nx as usize, ny as usize) as u32, -wij));
+                        }
+                    }
+                }
+                entries.push((id(x, y) as u32, diag));
+                entries.sort_by_key(|e| e.0);
+                for (j, v) in entries {
+                    a.indices.push(j);
+                    a.values.push(v);
+                }
+                a.indptr.push(a.indices.len());
+            }
+        }
+        a
+    }
+
+    pub(super) fn lattice_pub(n: usize) -> Csr {
+        lattice(n)
+    }
+
+    /// 5-point Laplacian on an `n × n` grid with Dirichlet boundary on all sides.
+    fn poisson5(n: usize) -> Csr {
+        let mut t = Vec::new();
+        for y in 0..n {
+            for x in 0..n {
+                let i = y * n + x;
+                t.push((i, i, 4.0));
+                if x > 0 {
+                    t.push((i, i - 1, -1.0));
+                }
+                if x + 1 < n {
+                    t.push((i, i + 1, -1.0));
+                }
+                if y > 0 {
+                    t.push((i, i - n, -1.0));
+                }
+                if y + 1 < n {
+                    t.push((i, i + n, -1.0));
+                }
+            }
+        }
+        Csr::from_triplets(n * n, n * n, &t)
+    }
+
+    /// Deterministic pseudo-random vector in [-1, 1) (linear congruential generator).
+    fn lcg_vector(n: usize, seed: u64) -> Vec<f64> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+            })
+            .collect()
+    }
+
+    /// Preconditioned conjugate gradients from x = 0 to `‖r‖ ≤ tol ‖b‖`; returns
+    /// (x, iterations).
+    fn pcg(
+        a: &Csr,
+        b: &[f64],
+        m: &dyn Preconditioner,
+        tol: f64,
+        maxit: usize,
+    ) -> (Vec<f64>, usize) {
+        let n = b.len();
+        let mut x = vec![0.0; n];
+        let mut r = b.to_vec();
+        let mut z = vec![0.0; n];
+        let mut q = vec![0.0; n];
+        let bn = norm(b);
+        m.apply(&r, &mut z);
+        let mut p = z.clone();
+        let mut rz = dot(&r, &z);
+        for it in 1..=maxit {
+            a.matvec(&p, &mut q);
+            let alpha = rz / dot(&p, &q);
+            axpy(alpha, &p, &mut x);
+            axpy(-alpha, &q, &mut r);
+            if norm(&r) <= tol * bn {
+                return (x, it);
+            }
+            m.apply(&r, &mut z);
+            let rz_new = dot(&r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            p.par_iter_mut()
+                .zip(z.par_iter())
+                .for_each(|(pi, zi)| *pi = zi + beta * *pi);
+        }
+        (x, maxit)
+    }
+
+    fn relative_residual(a: &Csr, b: &[f64], x: &[f64]) -> f64 {
+        let mut ax = vec![0.0; b.len()];
+        a.matvec(x, &mut ax);
+        let r: Vec<f64> = b.iter().zip(&ax).map(|(bi, axi)| bi - axi).collect();
+        norm(&r) / norm(b)
+    }
+
+    fn dense(m: &Csr) -> Vec<Vec<f64>> {
+        let mut d = vec![vec![0.0; m.ncols]; m.nrows];
+        for (i, row) in d.iter_mut().enumerate() {
+            let (c, v) = m.row(i);
+            for (&j, &x) in c.iter().zip(v) {
+                row[j as usize] += x;
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn amg_cg_converges_much_faster_than_jacobi() {
+        let a = lattice(120);
+        let b = lcg_vector(a.nrows, 7);
+        let amg = Amg::new(&a, &AmgOptions::default());
+        let (x, it_amg) = pcg(&a, &b, &amg, 1e-8, 1000);
+        let (_, it_jac) = pcg(&a, &b, &Jacobi::new(&a), 1e-8, 5000);
+        let res = relative_residual(&a, &b, &x);
+        eprintln!("AMG {it_amg} iterations, Jacobi {it_jac}, residual {res:.2e}");
+        assert!(it_amg < 40, "AMG-CG took {it_amg} iterations");
+        assert!(5 * it_amg <= it_jac, "AMG {it_amg} vs Jacobi {it_jac}");
+        assert!(res <= 1e-8, "residual {res}");
+    }
+
+    #[test]
+    fn amg_vcycle_is_symmetric_and_positive() {
+        let a = lattice(60);
+        for smoother in [Smoother::Chebyshev(2), Smoother::Jacobi] {
+            for sweeps in [1, 2] {
+                let opts = AmgOptions {
+                    smoother,
+                    presmooth: sweeps,
+                    postsmooth: sweeps,
+                    coarse_size: 50,
+                    ..AmgOptions::default()
+                };
+                let amg = Amg::new(&a, &opts);
+                assert!(amg.levels() >= 3);
+                let u = lcg_vector(a.nrows, 1);
+                let v = lcg_vector(a.nrows, 2);
+                let (mut mu, mut mv) = (vec![0.0; a.nrows], vec![0.0; a.nrows]);
+                amg.apply(&u, &mut mu);
+                amg.apply(&v, &mut mv);
+                let (muv, umv) = (dot(&mu, &v), dot(&u, &mv));
+                let scale = (dot(&mu, &mu) * dot(&v, &v)).sqrt();
+                assert!(
+                    (muv - umv).abs() <= 1e-10 * scale,
+                    "{muv} vs {umv} ({smoother:?})"
+                );
+                assert!(dot(&u, &mu) > 0.0);
+                assert!(dot(&v, &mv) > 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn amg_galerkin_product_matches_dense() {
+        let a = lattice(10);
+        let opts = AmgOptions {
+            coarse_size: 10,
+            ..AmgOptions::default()
+        };
+        let amg = Amg::new(&a, &opts);
+        assert!(amg.levels() >= 2);
+        let p = &amg.levels[0].transfer.as_ref().unwrap().p;
+        let ac = &amg.levels[1].a;
+        let (da, dp, dac) = (dense(&a), dense(p), dense(ac));
+        let (n, nc) = (a.nrows, p.ncols);
+        assert_eq!((ac.nrows, ac.ncols), (nc, nc));
+        let mut ap = vec![vec![0.0; nc]; n];
+        for i in 0..n {
+            for k in 0..n {
+                for j in 0..nc {
+                    ap[i][j] += da[i][k] * dp[k][j];
+                }
+            }
+        }
+        let scale = da.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (ii, row) in dac.iter().enumerate() {
+            for (jj, &got) in row.iter().enumerate() {
+                let want: f64 = (0..n).map(|k| dp[k][ii] * ap[k][jj]).sum();
+                assert!(
+                    (got - want).abs() <= 1e-12 * scale,
+                    "({ii},{jj}): {got} vs {want}"
+                );
+            }
+        }
+        for i in 0..ac.nrows {
+            let (c, _) = ac.row(i);
+            assert!(c.windows(2).all(|w| w[0] < w[1]), "columns sorted");
+        }
+        // The tentative prolongator has orthonormal columns and P reproduces... the
+        // aggregates cover every node exactly once.
+        let t = {
+            let (diag, _) = diagonal_and_gershgorin(&a);
+            let (agg, nagg) = aggregate(&strength(&a, &diag, 0.08));
+            assert!(agg.iter().all(|&g| (g as usize) < nagg));
+            tentative_prolongator(&agg, nagg)
+        };
+        let dt = dense(&t);
+        for ii in 0..t.ncols {
+            for jj in 0..t.ncols {
+                let g: f64 = (0..n).map(|k| dt[k][ii] * dt[k][jj]).sum();
+                let want = if ii == jj { 1.0 } else { 0.0 };
+                assert!((g - want).abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn amg_is_deterministic_across_thread_counts() {
+        let a = lattice(120);
+        let b = lcg_vector(a.nrows, 3);
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let amg = Amg::new(&a, &AmgOptions::default());
+                    let mut z = vec![0.0; a.nrows];
+                    amg.apply(&b, &mut z);
+                    let mats: Vec<(Vec<usize>, Vec<u32>, Vec<u64>)> = amg
+                        .levels
+                        .iter()
+                        .map(|l| {
+                            let v = l.a.values.iter().map(|v| v.to_bits()).collect();
+                            (l.a.indptr.clone(), l.a.indices.clone(), v)
+                        })
+                        .collect();
+                    (mats, z.iter().map(|v| v.to_bits()).collect::<Vec<u64>>())
+                })
+        };
+        let (m1, z1) = run(1);
+        let (m2, z2) = run(2);
+        assert!(m1 == m2, "hierarchies differ");
+        assert!(z1 == z2, "V-cycle outputs differ");
+    }
+
+    #[test]
+    fn amg_levels_shrink_with_low_complexity() {
+        let a = lattice(120);
+        let amg = Amg::new(&a, &AmgOptions::default());
+        let sizes = amg.level_sizes();
+        eprintln!(
+            "levels {sizes:?}, operator complexity {:.3}",
+            amg.operator_complexity()
+        );
+        assert!(sizes.len() >= 2);
+        assert!(sizes.windows(2).all(|w| w[1] < w[0]), "{sizes:?}");
+        assert!(*sizes.last().unwrap() <= AmgOptions::default().coarse_size);
+        assert!(amg.operator_complexity() < 2.0);
+        assert!(matches!(amg.coarse, CoarseSolver::Cholesky(_)));
+    }
+
+    #[test]
+    fn amg_small_matrix_is_solved_exactly_by_the_coarse_solver() {
+        let a = poisson5(8);
+        let amg = Amg::new(&a, &AmgOptions::default());
+        assert_eq!(amg.levels(), 1);
+        let b = lcg_vector(a.nrows, 5);
+        let mut x = vec![0.0; a.nrows];
+        amg.apply(&b, &mut x);
+        assert!(relative_residual(&a, &b, &x) < 1e-13);
+    }
+
+    /// Setup and CG+AMG timings at 350×350; run with
+    /// `cargo test --release --lib amg_benchmark -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn amg_benchmark() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let n: usize = std::env::var("AMG_BENCH_N")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(350);
+            let a = lattice(n);
+            let b = lcg_vector(a.nrows, 11);
+            eprintln!(
+                "particle lattice {n}x{n}: {} unknowns, {} nnz",
+                a.nrows,
+                a.nnz()
+            );
+            let configs: Vec<(f64, Smoother, usize, Knobs)> = {
+                let mut v = Vec::new();
+                for theta in [0.0, 0.02, 0.05, 0.08, 0.15] {
+                    for (sm, sw) in [
+                        (Smoother::Jacobi, 1),
+                        (Smoother::Jacobi, 2),
+                        (Smoother::Chebyshev(2), 1),
+                        (Smoother::Chebyshev(2), 2),
+                    ] {
+                        v.push((theta, sm, sw, Knobs::default()));
+                    }
+                }
+                v
+            };
+            bench_table(&a, &b, &configs);
+        });
+    }
+
+    /// Variations of the internal setup choices; `cargo test --release --lib amg_knobs --
+    /// --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn amg_knobs() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let a = lattice(350);
+            let b = lcg_vector(a.nrows, 11);
+            let mut configs = Vec::new();
+            for theta in [0.02, 0.05, 0.08] {
+                for (sm, sw) in [(Smoother::Jacobi, 1), (Smoother::Chebyshev(2), 1)] {
+                    for filter in [true, false] {
+                        for (rho_smoother, rho_prolongator) in [(0, 0), (10, 0), (0, 10), (10, 10)]
+                        {
+                            let k = Knobs {
+                                filter,
+                                rho_smoother,
+                                rho_prolongator,
+                                ..Knobs::default()
+                            };
+                            configs.push((theta, sm, sw, k));
+                        }
+                    }
+                }
+            }
+            for cheb_lower in [0.1, 0.2, 0.4, 0.5] {
+                let k = Knobs {
+                    cheb_lower,
+                    ..Knobs::default()
+                };
+                configs.push((0.08, Smoother::Chebyshev(2), 1, k));
+            }
+            bench_table(&a, &b, &configs);
+        });
+    }
+
+    fn bench_table(a: &Csr, b: &[f64], configs: &[(f64, Smoother, usize, Knobs)]) {
+        eprintln!(
+            "{:>5} {:>12} {:>2} {:>12} {:>8} {:>6} {:>4} {:>7} {:>7} {:>8}  sizes",
+            "theta", "smoother", "nu", "filt", "setup", "levels", "it", "ms/it", "solve", "total"
+        );
+        for &(theta, smoother, sweeps, knobs) in configs {
+            let opts = AmgOptions {
+                strength_threshold: theta,
+                smoother,
+                presmooth: sweeps,
+                postsmooth: sweeps,
+                ..AmgOptions::default()
+            };
+            let mut setup = f64::INFINITY;
+            let mut amg = None;
+            for _ in 0..5 {
+                let t0 = Instant::now();
+                let h = Amg::build(a, &opts, knobs);
+                setup = setup.min(t0.elapsed().as_secs_f64() * 1e3);
+                amg = Some(h);
+            }
+            let amg = amg.unwrap();
+            let mut solve = f64::INFINITY;
+            let mut iters = 0;
+            for _ in 0..3 {
+                let t0 = Instant::now();
+                let (x, it) = pcg(a, b, &amg, 1e-8, 500);
+                solve = solve.min(t0.elapsed().as_secs_f64() * 1e3);
+                iters = it;
+                assert!(relative_residual(a, b, &x) <= 1.01e-8);
+            }
+            eprintln!(
+                "{:>5.2} {:>12} {:>2} {:>12} {:>8.1} {:>6} {:>4} {:>7.2} {:>7.1} {:>8.1}  {:?} oc={:.3}",
+                theta,
+                format!("{smoother:?}"),
+                sweeps,
+                format!(
+                    "{}/{}/{}/{}",
+                    if knobs.filter { "F" } else { "A" },
+                    knobs.rho_smoother,
+                    knobs.rho_prolongator,
+                    knobs.cheb_lower
+                ),
+                setup,
+                amg.levels(),
+                iters,
+                solve / iters as f64,
+                solve,
+                setup + solve,
+                amg.level_sizes(),
+                amg.operator_complexity()
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod profile {
+    use super::*;
+    use std::time::Instant;
+
+    fn t<R>(name: &str, mut f: impl FnMut() -> R) -> R {
+        let mut best = f64::INFINITY;
+        let mut r = None;
+        for _ in 0..7 {
+            let t0 = Instant::now();
+            let x = f();
+            best = best.min(t0.elapsed().as_secs_f64() * 1e3);
+            r = Some(x);
+        }
+        eprintln!("{name:>20}: {best:7.2} ms");
+        r.unwrap()
+    }
+
+    fn minflt() -> u64 {
+        let s = std::fs::read_to_string("/proc/self/stat").unwrap();
+        let rest = &s[s.rfind(')').unwrap() + 2..];
+        rest.split_whitespace().nth(7).unwrap().parse().unwrap()
+    }
+
+    #[test]
+    #[ignore]
+    fn amg_faults() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let a = super::tests::lattice_pub(350);
+            let mut keep = None;
+            for round in 0..8 {
+                let f0 = minflt();
+                let t0 = Instant::now();
+                let amg = Amg::new(&a, &AmgOptions::default());
+                let dt = t0.elapsed().as_secs_f64() * 1e3;
+                let f1 = minflt();
+                keep = Some(amg);
+                eprintln!(
+                    "round {round}: setup {dt:.2} ms, {} minor faults ({:.1} MB)",
+                    f1 - f0,
+                    (f1 - f0) as f64 * 4096.0 / 1e6
+                );
+            }
+            drop(keep);
+        });
+    }
+
+    #[test]
+    #[ignore]
+    fn amg_strength_variants() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let a = super::tests::lattice_pub(350);
+            let (diag, _) = diagonal_and_gershgorin(&a);
+            t("strength", || strength(&a, &diag, 0.08));
+            let sq: Vec<f64> = diag.iter().map(|d| d.sqrt()).collect();
+            t("count strong", || {
+                let mut c = 0usize;
+                for i in 0..a.nrows {
+                    let (cols, vals) = a.row(i);
+                    let th = 0.08 * sq[i];
+                    for (&j, &v) in cols.iter().zip(vals) {
+                        c += (v.abs() >= th * sq[j as usize]) as usize;
+                    }
+                }
+                c
+            });
+            t("branchy push", || {
+                let mut idx: Vec<u32> = Vec::new();
+                let mut val: Vec<f64> = Vec::new();
+                for i in 0..a.nrows {
+                    let (cols, vals) = a.row(i);
+                    let th = 0.08 * sq[i];
+                    for (&j, &v) in cols.iter().zip(vals) {
+                        if v.abs() >= th * sq[j as usize] {
+                            idx.push(j);
+                            val.push(v);
+                        }
+                    }
+                }
+                idx.len()
+            });
+            t("build_rows branchy", || {
+                build_rows(
+                    a.nrows,
+                    a.ncols,
+                    || (),
+                    |_, i, idx, val| {
+                        let (cols, vals) = a.row(i);
+                        let th = 0.08 * sq[i];
+                        for (&j, &v) in cols.iter().zip(vals) {
+                            if v.abs() >= th * sq[j as usize] {
+                                idx.push(j);
+                                val.push(v);
+                            }
+                        }
+                    },
+                )
+            });
+        });
+    }
+
+    #[test]
+    #[ignore]
+    fn amg_spgemm_variants() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let a = super::tests::lattice_pub(350);
+            let (diag, _) = diagonal_and_gershgorin(&a);
+            let af = strength(&a, &diag, 0.08);
+            let (agg, nagg) = aggregate(&af);
+            let tt = tentative_prolongator(&agg, nagg);
+            let p = smooth_prolongator(&af, &tt, 0);
+            let nc = p.ncols;
+            t("full spgemm", || spgemm(&a, &p));
+            // (c) values only
+            let mut values = vec![0.0; nc];
+            t("values only", || {
+                let mut s = 0.0;
+                for i in 0..a.nrows {
+                    let (ac, av) = a.row(i);
+                    for (&k, &aik) in ac.iter().zip(av) {
+                        let (bc, bv) = p.row(k as usize);
+                        for (&j, &b) in bc.iter().zip(bv) {
+                            values[j as usize] += aik * b;
+                        }
+                    }
+                    s += values[i % nc];
+                }
+                s
+            });
+            // (d) flops only, no scatter
+            t("sum only", || {
+                let mut s = 0.0;
+                for i in 0..a.nrows {
+                    let (ac, av) = a.row(i);
+                    for (&k, &aik) in ac.iter().zip(av) {
+                        let (bc, bv) = p.row(k as usize);
+                        for (&j, &b) in bc.iter().zip(bv) {
+                            s += aik * b * j as f64;
+                        }
+                    }
+                }
+                s
+            });
+            // (e) accumulate, no drain
+            let mut acc = Accumulator::new(nc);
+            t("acc no drain", || {
+                let mut s = 0usize;
+                for i in 0..a.nrows {
+                    let (ac, av) = a.row(i);
+                    for (&k, &aik) in ac.iter().zip(av) {
+                        let (bc, bv) = p.row(k as usize);
+                        acc.add_all(bc.iter().zip(bv).map(|(&j, &b)| (j, aik * b)));
+                    }
+                    s += acc.len;
+                    for &j in &acc.cols[..acc.len] {
+                        acc.used[j as usize] = false;
+                        acc.values[j as usize] = 0.0;
+                    }
+                    acc.len = 0;
+                }
+                s
+            });
+            let mut used = vec![false; nc];
+            let mut cols: Vec<u32> = Vec::with_capacity(nc);
+            t("branchy", || {
+                let mut s = 0usize;
+                for i in 0..a.nrows {
+                    let (ac, av) = a.row(i);
+                    for (&k, &aik) in ac.iter().zip(av) {
+                        let (bc, bv) = p.row(k as usize);
+                        for (&j, &b) in bc.iter().zip(bv) {
+                            let ju = j as usize;
+                            if !used[ju] {
+                                used[ju] = true;
+                                cols.push(j);
+                            }
+                            values[ju] += aik * b;
+                        }
+                    }
+                    s += cols.len();
+                    for &j in &cols {
+                        used[j as usize] = false;
+                        values[j as usize] = 0.0;
+                    }
+                    cols.clear();
+                }
+                s
+            });
+            let mut idx = Vec::new();
+            let mut val = Vec::new();
+            t("acc + drain", || {
+                idx.clear();
+                val.clear();
+                for i in 0..a.nrows {
+                    let (ac, av) = a.row(i);
+                    for (&k, &aik) in ac.iter().zip(av) {
+                        let (bc, bv) = p.row(k as usize);
+                        acc.add_all(bc.iter().zip(bv).map(|(&j, &b)| (j, aik * b)));
+                    }
+                    acc.drain_into(&mut idx, &mut val);
+                }
+                idx.len()
+            });
+        });
+    }
+
+    #[test]
+    #[ignore]
+    fn amg_profile() {
+        let threads: usize = std::env::var("THREADS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(2);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        eprintln!("--- {threads} threads");
+        pool.install(|| {
+            let a = super::tests::lattice_pub(350);
+            let x = vec![1.0; a.nrows];
+            let mut y = vec![0.0; a.nrows];
+            t("matvec", || a.matvec(&x, &mut y));
+            t("clone", || a.clone());
+            let (diag, _) = t("diag+gershgorin", || diagonal_and_gershgorin(&a));
+            let inv: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
+            t("lanczos 10", || lanczos_max(&a, &inv, 10));
+            let af = t("strength", || strength(&a, &diag, 0.08));
+            let (agg, nagg) = t("aggregate", || aggregate(&af));
+            let tt = t("tentative", || tentative_prolongator(&agg, nagg));
+            let p = t("smooth_prolongator", || smooth_prolongator(&af, &tt, 0));
+            let r = t("transpose", || p.transpose());
+            let ap = t("spgemm A*P", || spgemm(&a, &p));
+            let ac = t("spgemm R*AP", || spgemm(&r, &ap));
+            let ra = t("spgemm R*A", || spgemm(&r, &a));
+            let ac2 = t("spgemm RA*P", || spgemm(&ra, &p));
+            eprintln!("RA nnz {} Ac2 nnz {}", ra.nnz(), ac2.nnz());
+            eprintln!(
+                "nnz A_F {} P {} AP {} Ac {} (n_c {})",
+                af.nnz(),
+                p.nnz(),
+                ap.nnz(),
+                ac.nnz(),
+                ac.nrows
+            );
+            t("coarsen level 0", || {
+                coarsen(&a, 0, &AmgOptions::default(), &Knobs::default())
+            });
+            let amg = t("Amg::new", || Amg::new(&a, &AmgOptions::default()));
+            eprintln!("sizes {:?}", amg.level_sizes());
+            if let CoarseSolver::Cholesky(_) = amg.coarse {
+                let last = &amg.levels.last().unwrap().a;
+                t("cholesky", || DenseCholesky::factor(last));
+            }
+            let mut z = vec![0.0; a.nrows];
+            t("apply", || amg.apply(&x, &mut z));
+        });
+    }
+}

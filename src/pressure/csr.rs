@@ -91,14 +91,12 @@ impl Csr {
     pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
         debug_assert_eq!(x.len(), self.ncols);
         debug_assert_eq!(y.len(), self.nrows);
-        y.par_chunks_mut(ROW_CHUNK)
-            .enumerate()
-            .for_each(|(c, ys)| {
-                let base = c * ROW_CHUNK;
-                for (k, yi) in ys.iter_mut().enumerate() {
-                    *yi = self.row_dot(base + k, x);
-                }
-            });
+        y.par_chunks_mut(ROW_CHUNK).enumerate().for_each(|(c, ys)| {
+            let base = c * ROW_CHUNK;
+            for (k, yi) in ys.iter_mut().enumerate() {
+                *yi = self.row_dot(base + k, x);
+            }
+        });
     }
 
     /// (A x)_i for one row.

@@ -1,5 +1,188 @@
-//! The pressure Poisson equation: assembly and solvers.
+//! The pressure Poisson equation (PPE): assembly and solvers.
+//!
+//! The mixed-source PPE, eq. (9), for every non-Dirichlet fluid or wall particle i:
+//!
+//! ⟨∇²P^{n+1}⟩_i = (1 − γ) (ρ/Δt) ⟨∇·u*⟩_i − γ (ρ/Δt²) (⟨n*⟩_i − n⁰)/n⁰,
+//!
+//! with the Laplacian of eq. (7). Multiplying by −n⁰λ/(2D) gives the symmetric system
+//!
+//! Σ_j W_ij (P_i − P_j) = −(n⁰λ/(2D)) · source_i,
+//!
+//! whose matrix has A_ii = Σ_j W_ij over fluid and wall neighbours (Dirichlet ones included:
+//! their P_j = 0 moves nothing to the right-hand side) and A_ij = −W_ij for unknown neighbours j.
+//! Dummy neighbours take P_j := P_i (see `operators`), so they add nothing. With constant n⁰ and
+//! λ the matrix is symmetric and, wherever a connected group of unknowns touches a Dirichlet
+//! particle, positive definite: conjugate gradient applies.
+//!
+//! Dirichlet particles (P = 0) are the free-surface particles and the wall particles without a
+//! fluid neighbour. A connected group of unknowns with no Dirichlet neighbour (fluid trapped with
+//! no free surface, which the continuous problem leaves defined only up to a constant) gets its
+//! first particle tied to P = 0 by doubling its diagonal: the system stays symmetric positive
+//! definite, and the group's pressure is then measured from that particle.
 
 pub mod amg;
 pub mod csr;
 pub mod precond;
+pub mod solver;
+
+use crate::kernel::Reference;
+use crate::math::Real;
+use crate::neighbors::Neighbors;
+use crate::particles::Kind;
+use csr::Csr;
+use rayon::prelude::*;
+
+/// Marks a particle that is not an unknown of the PPE.
+pub const NOT_UNKNOWN: u32 = u32::MAX;
+
+/// The assembled PPE.
+#[derive(Debug, Default)]
+pub struct PressureSystem {
+    /// The matrix, one row per unknown.
+    pub matrix: Csr,
+    /// The right-hand side.
+    pub rhs: Vec<Real>,
+    /// Unknown index of each particle, or [`NOT_UNKNOWN`].
+    pub unknown_of: Vec<u32>,
+    /// Particle index of each unknown.
+    pub particle_of: Vec<u32>,
+    /// Number of connected groups tied to P = 0 at one particle (see the module notes).
+    pub pinned: usize,
+}
+
+/// Assembles the PPE from the neighbour lists at r*. `source[i]` is the right-hand side of
+/// eq. (9) for particle i; `dirichlet[i]` marks particles with P = 0.
+pub fn assemble(
+    kind: &[Kind],
+    dirichlet: &[bool],
+    nb: &Neighbors,
+    r: &Reference,
+    source: &[Real],
+) -> PressureSystem {
+    let np = kind.len();
+    let mut unknown_of = vec![NOT_UNKNOWN; np];
+    let mut particle_of = Vec::new();
+    for i in 0..np {
+        if kind[i] != Kind::Dummy && !dirichlet[i] {
+            unknown_of[i] = particle_of.len() as u32;
+            particle_of.push(i as u32);
+        }
+    }
+    let n = particle_of.len();
+    let scale = -1.0 / r.lap_coef();
+    // Rows in parallel chunks, concatenated in order: the result does not depend on threads.
+    let rows: Vec<(Vec<usize>, Vec<u32>, Vec<f64>, Vec<f64>)> = particle_of
+        .par_chunks(1024)
+        .map(|chunk| {
+            let mut lens = Vec::with_capacity(chunk.len());
+            let mut cols = Vec::with_capacity(chunk.len() * 16);
+            let mut vals = Vec::with_capacity(chunk.len() * 16);
+            let mut rhs = Vec::with_capacity(chunk.len());
+            let mut row: Vec<(u32, f64)> = Vec::with_capacity(32);
+            for &ip in chunk {
+                let i = ip as usize;
+                row.clear();
+                let mut diag = 0.0;
+                for k in nb.range(i) {
+                    let j = nb.j[k] as usize;
+                    let w = nb.wl[k];
+                    if w == 0.0 || kind[j] == Kind::Dummy {
+                        continue;
+                    }
+                    diag += w;
+                    if unknown_of[j] != NOT_UNKNOWN {
+                        row.push((unknown_of[j], -w));
+                    }
+                }
+                row.push((unknown_of[i], diag));
+                row.sort_unstable_by_key(|e| e.0);
+                lens.push(row.len());
+                for &(c, v) in &row {
+                    cols.push(c);
+                    vals.push(v);
+                }
+                rhs.push(scale * source[i]);
+            }
+            (lens, cols, vals, rhs)
+        })
+        .collect();
+    let nnz = rows.iter().map(|c| c.1.len()).sum();
+    let mut m = Csr::with_capacity(n, n, nnz);
+    let mut rhs = Vec::with_capacity(n);
+    for (lens, cols, vals, b) in rows {
+        for l in lens {
+            let last = *m.indptr.last().unwrap();
+            m.indptr.push(last + l);
+        }
+        m.indices.extend_from_slice(&cols);
+        m.values.extend_from_slice(&vals);
+        rhs.extend_from_slice(&b);
+    }
+    let pinned = pin_floating_groups(&mut m);
+    PressureSystem {
+        matrix: m,
+        rhs,
+        unknown_of,
+        particle_of,
+        pinned,
+    }
+}
+
+/// Finds connected groups of unknowns whose rows are all exactly balanced (no Dirichlet
+/// neighbour) and doubles the diagonal of each such group's first row. Returns how many.
+fn pin_floating_groups(m: &mut Csr) -> usize {
+    let n = m.nrows;
+    // Union–find over the matrix graph.
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for i in 0..n {
+        let (c, _) = m.row(i);
+        for &j in c {
+            let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j));
+            if a != b {
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+    }
+    let mut anchored = vec![false; n];
+    let mut diag_pos = vec![0usize; n];
+    for i in 0..n {
+        let (c, v) = m.row(i);
+        let mut off = 0.0;
+        let mut d = 0.0;
+        for (k, (&j, &a)) in c.iter().zip(v).enumerate() {
+            if j as usize == i {
+                d = a;
+                diag_pos[i] = m.indptr[i] + k;
+            } else {
+                off += a.abs();
+            }
+        }
+        if d > off * (1.0 + 1e-12) {
+            let root = find(&mut parent, i as u32) as usize;
+            anchored[root] = true;
+        }
+    }
+    let mut pinned = 0;
+    let mut seen = vec![false; n];
+    for i in 0..n {
+        let root = find(&mut parent, i as u32) as usize;
+        if !anchored[root] && !seen[root] {
+            seen[root] = true;
+            let p = diag_pos[i];
+            m.values[p] = if m.values[p] > 0.0 {
+                2.0 * m.values[p]
+            } else {
+                1.0
+            };
+            pinned += 1;
+        }
+    }
+    pinned
+}

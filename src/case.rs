@@ -1,0 +1,565 @@
+//! The case file: a flat TOML schema with grouped keys, its checks, and the built-in presets.
+//!
+//! Every key is documented on its field below and in README.md. Unknown keys are errors, and so
+//! are values out of range; each error is one line naming the key.
+
+use crate::math::Real;
+use serde::{Deserialize, Serialize};
+
+/// A built-in case: name, one-line description, TOML text.
+pub struct Preset {
+    /// Name used on the command line.
+    pub name: &'static str,
+    /// TOML text of the case.
+    pub toml: &'static str,
+}
+
+/// The presets compiled into the program, from the files under `cases/`.
+pub const PRESETS: &[Preset] = &[
+    Preset {
+        name: "hydrostatic",
+        toml: include_str!("../cases/hydrostatic.toml"),
+    },
+    Preset {
+        name: "dambreak",
+        toml: include_str!("../cases/dambreak.toml"),
+    },
+];
+
+/// The preset run by `mps run` without a case.
+pub const DEFAULT_PRESET: &str = "dambreak";
+
+/// A complete case.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Case name, used in outputs and legends.
+    pub name: String,
+    /// One-line description.
+    #[serde(default)]
+    pub description: String,
+    /// Physical constants.
+    #[serde(default)]
+    pub physics: Physics,
+    /// Particle spacing and kernel radii.
+    pub particles: ParticleSpec,
+    /// Time stepping and output cadence.
+    pub time: TimeSpec,
+    /// The tank.
+    pub tank: Tank,
+    /// Rectangular blocks of fluid, filled on the lattice of spacing l0.
+    #[serde(default)]
+    pub fluid: Vec<Block>,
+    /// The pressure equation and its solver.
+    #[serde(default)]
+    pub pressure: PressureSpec,
+    /// Free-surface detection.
+    #[serde(default)]
+    pub surface: SurfaceSpec,
+    /// Neighbour search.
+    #[serde(default)]
+    pub neighbors: NeighborSpec,
+    /// The collision model.
+    #[serde(default)]
+    pub collision: CollisionSpec,
+    /// What is written.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// `[physics]`: physical constants (SI units).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Physics {
+    /// `density`: fluid density ρ (kg/m³), default 1000.
+    pub density: Real,
+    /// `gravity`: gravitational acceleration g (m/s²), acting in −y, default 9.8.
+    pub gravity: Real,
+    /// `viscosity`: kinematic viscosity ν (m²/s), default 1.01e-6.
+    pub viscosity: Real,
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Physics {
+            density: 1000.0,
+            gravity: 9.8,
+            viscosity: 1.01e-6,
+        }
+    }
+}
+
+/// `[particles]`: resolution and kernel radii.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    /// `l0`: initial particle spacing (m).
+    pub l0: Real,
+    /// `re`: effective radius of number density, gradient, divergence and surface detection, in
+    /// units of l0; default 2.1.
+    #[serde(default = "default_re")]
+    pub re: Real,
+    /// `re_laplacian`: effective radius of the Laplacian, in units of l0; default 2.1.
+    #[serde(default = "default_re")]
+    pub re_laplacian: Real,
+}
+
+fn default_re() -> Real {
+    2.1
+}
+
+/// `[time]`: time stepping.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// `dt`: time step (s).
+    pub dt: Real,
+    /// `end`: simulated time at which the run stops (s).
+    pub end: Real,
+    /// `output_interval`: simulated time between frames (s); default 0.02.
+    #[serde(default = "default_output_interval")]
+    pub output_interval: Real,
+}
+
+fn default_output_interval() -> Real {
+    0.02
+}
+
+/// `[tank]`: an open rectangular tank whose inner bottom-left corner is the origin.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tank {
+    /// `width`: inner width (m); walls stand at x = 0 and x = width.
+    pub width: Real,
+    /// `height`: height of the side walls above the floor (m).
+    pub height: Real,
+}
+
+/// `[[fluid]]`: a rectangle of fluid, filled with particles at (i + ½) l0, (j + ½) l0.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Block {
+    /// `x = [x0, x1]`: horizontal extent (m).
+    pub x: [Real; 2],
+    /// `y = [y0, y1]`: vertical extent (m).
+    pub y: [Real; 2],
+}
+
+/// `[pressure]`: the pressure Poisson equation and its solve.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PressureSpec {
+    /// `gamma`: blending γ of the mixed source term, eq. (9), in [0, 1]; default 0.01.
+    pub gamma: Real,
+    /// `solver`: "cg-amg" (default), "cg-jacobi", "bicgstab-jacobi" or "bicgstab-amg".
+    pub solver: String,
+    /// `tolerance`: relative residual at which the solve stops; default 1e-8.
+    pub tolerance: Real,
+    /// `max_iterations`: iteration limit of one solve; default 2000.
+    pub max_iterations: usize,
+    /// `max_failures`: consecutive non-converged solves that stop the run; default 5.
+    pub max_failures: usize,
+    /// `clamp_negative`: set negative pressures to zero after the solve; default true.
+    pub clamp_negative: bool,
+}
+
+impl Default for PressureSpec {
+    fn default() -> Self {
+        PressureSpec {
+            gamma: 0.01,
+            solver: "cg-amg".into(),
+            tolerance: 1e-8,
+            max_iterations: 2000,
+            max_failures: 5,
+            clamp_negative: true,
+        }
+    }
+}
+
+/// `[surface]`: free-surface detection, eqs. (10)–(11).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SurfaceSpec {
+    /// `alpha`: threshold α as a fraction of |F|⁰; default 0.9.
+    pub alpha: Real,
+    /// `density_threshold`: n < this·n⁰ marks a surface particle; default 0.8.
+    pub density_threshold: Real,
+}
+
+impl Default for SurfaceSpec {
+    fn default() -> Self {
+        SurfaceSpec {
+            alpha: 0.9,
+            density_threshold: 0.8,
+        }
+    }
+}
+
+/// `[collision]`: the short-range collision model (see `collision`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CollisionSpec {
+    /// `distance`: collision distance between fluid particles in units of l0, 0 disables the
+    /// model; default 0.5.
+    pub distance: Real,
+    /// `wall_distance`: collision distance between fluid and wall/body particles in units of
+    /// l0; default 0.75.
+    pub wall_distance: Real,
+    /// `restitution`: coefficient of restitution in [0, 1]; default 0.2.
+    pub restitution: Real,
+}
+
+impl Default for CollisionSpec {
+    fn default() -> Self {
+        CollisionSpec {
+            distance: 0.5,
+            wall_distance: 0.75,
+            restitution: 0.2,
+        }
+    }
+}
+
+/// `[neighbors]`: neighbour search.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NeighborSpec {
+    /// `reorder_every`: steps between reorderings of particles by cell (0: never); default 20.
+    pub reorder_every: usize,
+}
+
+impl Default for NeighborSpec {
+    fn default() -> Self {
+        NeighborSpec { reorder_every: 20 }
+    }
+}
+
+/// `[output]`: what is written besides `series.csv` and `summary.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// `frames`: write a `.vtu` frame every `time.output_interval`; default true.
+    pub frames: bool,
+    /// `front`: add the column `front_x`, the surge front (largest x of a fluid particle
+    /// centre plus l0/2), for dam breaks; default false.
+    pub front: bool,
+    /// `[[output.probe]]`: pressure probes, one `p_<name>` column each.
+    pub probe: Vec<Probe>,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            frames: true,
+            front: false,
+            probe: Vec::new(),
+        }
+    }
+}
+
+/// A fixed pressure probe: the mean pressure of the fluid and wall particles within `radius`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Probe {
+    /// `name`: column suffix (letters, digits, `_`).
+    pub name: String,
+    /// `x`: position (m).
+    pub x: Real,
+    /// `y`: position (m).
+    pub y: Real,
+    /// `radius`: averaging radius in units of l0; default 1.5.
+    #[serde(default = "default_probe_radius")]
+    pub radius: Real,
+}
+
+fn default_probe_radius() -> Real {
+    1.5
+}
+
+/// Overrides from the command line, applied before checking.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    /// Replaces `particles.l0`.
+    pub l0: Option<Real>,
+    /// Replaces `time.dt`.
+    pub dt: Option<Real>,
+    /// Replaces `time.end`.
+    pub end_time: Option<Real>,
+}
+
+/// The dotted name (`table.key`) of the key assigned on the line containing byte `at`, from
+/// the nearest table header above it; used to name the key in parse errors.
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let start = text[..at].rfind('\n').map_or(0, |k| k + 1);
+    let line = text[start..].lines().next()?.trim();
+    let key = line.split('=').next()?.trim();
+    if !line.contains('=') || key.is_empty() {
+        return None;
+    }
+    let table = text[..start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{key}"),
+        _ => key.to_string(),
+    })
+}
+
+/// Collapses a parser message to one line.
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+impl Case {
+    /// Parses and checks a case from TOML text.
+    pub fn from_toml(text: &str) -> Result<Case, String> {
+        let case: Case = toml::from_str(text).map_err(|e| {
+            let msg = one_line(e.message());
+            match e.span() {
+                Some(span) => {
+                    let at = span.start.min(text.len());
+                    let line = text[..at].matches('\n').count() + 1;
+                    match key_at(text, at) {
+                        Some(key) => format!("case file line {line}, key {key}: {msg}"),
+                        None => format!("case file line {line}: {msg}"),
+                    }
+                }
+                None => format!("case file: {msg}"),
+            }
+        })?;
+        case.check()?;
+        Ok(case)
+    }
+
+    /// Loads a case from a preset name or a path to a TOML file.
+    pub fn load(name_or_path: &str) -> Result<Case, String> {
+        if let Some(p) = PRESETS.iter().find(|p| p.name == name_or_path) {
+            return Case::from_toml(p.toml);
+        }
+        let path = std::path::Path::new(name_or_path);
+        if !path.exists() {
+            let names: Vec<_> = PRESETS.iter().map(|p| p.name).collect();
+            return Err(format!(
+                "no case file or preset named '{name_or_path}' (presets: {})",
+                names.join(", ")
+            ));
+        }
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read case file {}: {e}", path.display()))?;
+        Case::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Applies command-line overrides and checks the result again.
+    pub fn apply(&mut self, o: &Overrides) -> Result<(), String> {
+        if let Some(v) = o.l0 {
+            self.particles.l0 = v;
+        }
+        if let Some(v) = o.dt {
+            self.time.dt = v;
+        }
+        if let Some(v) = o.end_time {
+            self.time.end = v;
+        }
+        self.check()
+    }
+
+    /// The case as TOML (what `case.toml` in an output directory holds).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a case always serialises")
+    }
+
+    /// Checks every value's range; the error names the key.
+    pub fn check(&self) -> Result<(), String> {
+        fn positive(key: &str, v: Real) -> Result<(), String> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{key} must be a positive number (got {v})"))
+            }
+        }
+        fn non_negative(key: &str, v: Real) -> Result<(), String> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{key} must be zero or positive (got {v})"))
+            }
+        }
+        let ph = &self.physics;
+        positive("physics.density", ph.density)?;
+        non_negative("physics.gravity", ph.gravity)?;
+        non_negative("physics.viscosity", ph.viscosity)?;
+        let pa = &self.particles;
+        positive("particles.l0", pa.l0)?;
+        if !(pa.re.is_finite() && pa.re >= 1.0 && pa.re <= 6.0) {
+            return Err(format!(
+                "particles.re must be between 1 and 6 (in units of l0; got {})",
+                pa.re
+            ));
+        }
+        if !(pa.re_laplacian.is_finite() && pa.re_laplacian >= 1.0 && pa.re_laplacian <= 6.0) {
+            return Err(format!(
+                "particles.re_laplacian must be between 1 and 6 (in units of l0; got {})",
+                pa.re_laplacian
+            ));
+        }
+        let t = &self.time;
+        positive("time.dt", t.dt)?;
+        positive("time.end", t.end)?;
+        positive("time.output_interval", t.output_interval)?;
+        if t.dt > t.end {
+            return Err(format!(
+                "time.dt ({}) is longer than time.end ({})",
+                t.dt, t.end
+            ));
+        }
+        positive("tank.width", self.tank.width)?;
+        positive("tank.height", self.tank.height)?;
+        if self.tank.width < 4.0 * pa.l0 || self.tank.height < 4.0 * pa.l0 {
+            return Err("tank.width and tank.height must be at least 4 l0".into());
+        }
+        for (k, b) in self.fluid.iter().enumerate() {
+            let key = format!("fluid[{k}]");
+            for v in b.x.iter().chain(&b.y) {
+                if !v.is_finite() {
+                    return Err(format!("{key}: coordinates must be finite numbers"));
+                }
+            }
+            if b.x[1] <= b.x[0] || b.y[1] <= b.y[0] {
+                return Err(format!(
+                    "{key}: x and y must be [low, high] with low < high"
+                ));
+            }
+            let eps = 1e-9;
+            if b.x[0] < -eps
+                || b.x[1] > self.tank.width + eps
+                || b.y[0] < -eps
+                || b.y[1] > self.tank.height + eps
+            {
+                return Err(format!(
+                    "{key} lies outside the tank (0..{} × 0..{} m)",
+                    self.tank.width, self.tank.height
+                ));
+            }
+            for (m, o) in self.fluid.iter().enumerate().take(k) {
+                let overlap = b.x[0] < o.x[1] - eps
+                    && o.x[0] < b.x[1] - eps
+                    && b.y[0] < o.y[1] - eps
+                    && o.y[0] < b.y[1] - eps;
+                if overlap {
+                    return Err(format!("{key} overlaps fluid[{m}]"));
+                }
+            }
+        }
+        let p = &self.pressure;
+        if !(p.gamma.is_finite() && (0.0..=1.0).contains(&p.gamma)) {
+            return Err(format!(
+                "pressure.gamma must be in [0, 1] (got {})",
+                p.gamma
+            ));
+        }
+        if !["cg-amg", "cg-jacobi", "bicgstab-jacobi", "bicgstab-amg"].contains(&p.solver.as_str())
+        {
+            return Err(format!(
+                "pressure.solver must be one of cg-amg, cg-jacobi, bicgstab-jacobi, bicgstab-amg (got '{}')",
+                p.solver
+            ));
+        }
+        if !(p.tolerance.is_finite() && p.tolerance > 0.0 && p.tolerance < 1.0) {
+            return Err(format!(
+                "pressure.tolerance must be in (0, 1) (got {})",
+                p.tolerance
+            ));
+        }
+        if p.max_iterations == 0 {
+            return Err("pressure.max_iterations must be at least 1".into());
+        }
+        if p.max_failures == 0 {
+            return Err("pressure.max_failures must be at least 1".into());
+        }
+        let s = &self.surface;
+        if !(s.alpha.is_finite() && s.alpha > 0.0 && s.alpha < 2.0) {
+            return Err(format!("surface.alpha must be in (0, 2) (got {})", s.alpha));
+        }
+        if !(s.density_threshold.is_finite() && (0.0..1.0).contains(&s.density_threshold)) {
+            return Err(format!(
+                "surface.density_threshold must be in [0, 1) (got {})",
+                s.density_threshold
+            ));
+        }
+        let co = &self.collision;
+        if !(co.distance.is_finite() && (0.0..1.0).contains(&co.distance)) {
+            return Err(format!(
+                "collision.distance must be in [0, 1) l0 (got {})",
+                co.distance
+            ));
+        }
+        if !(co.wall_distance.is_finite() && (0.0..1.0).contains(&co.wall_distance)) {
+            return Err(format!(
+                "collision.wall_distance must be in [0, 1) l0 (got {})",
+                co.wall_distance
+            ));
+        }
+        if !(co.restitution.is_finite() && (0.0..=1.0).contains(&co.restitution)) {
+            return Err(format!(
+                "collision.restitution must be in [0, 1] (got {})",
+                co.restitution
+            ));
+        }
+        for (k, pr) in self.output.probe.iter().enumerate() {
+            if pr.name.is_empty()
+                || !pr
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_')
+            {
+                return Err(format!(
+                    "output.probe[{k}].name must be letters, digits or _ (got '{}')",
+                    pr.name
+                ));
+            }
+            positive(&format!("output.probe[{k}].radius"), pr.radius)?;
+            if !(pr.x.is_finite() && pr.y.is_finite()) {
+                return Err(format!("output.probe[{k}]: x and y must be finite numbers"));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_parses() {
+        for p in PRESETS {
+            let c = Case::from_toml(p.toml).unwrap_or_else(|e| panic!("{}: {e}", p.name));
+            assert_eq!(c.name, p.name);
+            // The resolved case round-trips through TOML.
+            let again = Case::from_toml(&c.to_toml()).unwrap();
+            assert_eq!(again.to_toml(), c.to_toml());
+        }
+    }
+
+    #[test]
+    fn refusals_name_the_key() {
+        let base = PRESETS[1].toml;
+        let cases = [
+            ("l0 = 0.002", "l0 = -0.01", "particles.l0"),
+            ("gamma = 0.01", "gamma = 1.5", "pressure.gamma"),
+            ("[pressure]", "[pressure]\nbogus = 1", "bogus"),
+            ("dt = 0.0002", "dt = 0.0", "time.dt"),
+            ("front = true", "front = 3", "output.front"),
+            ("[pressure]", "[pressure]\nbogus = 1", "pressure.bogus"),
+        ];
+        for (from, to, key) in cases {
+            assert!(base.contains(from), "{from}");
+            let text = base.replacen(from, to, 1);
+            let err = Case::from_toml(&text).unwrap_err();
+            assert!(err.contains(key), "{err}");
+            assert!(!err.contains('\n'), "{err}");
+        }
+    }
+}

@@ -1,0 +1,206 @@
+//! The `mps` command line: parses arguments and dispatches to the library.
+
+use clap::{Parser, Subcommand};
+use mps::case::{Case, DEFAULT_PRESET, Overrides, PRESETS};
+use mps::simulation::{RunOptions, Simulation};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "mps",
+    version,
+    about = "Improved MPS solver for violent free-surface flow"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case (a TOML file or a preset name; the main job when omitted).
+    Run {
+        /// Case file or preset name.
+        case: Option<String>,
+        /// Output directory (default: out/<case name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Particle spacing l0 (m), overriding the case.
+        #[arg(long)]
+        l0: Option<f64>,
+        /// Time step (s), overriding the case.
+        #[arg(long)]
+        dt: Option<f64>,
+        /// End time (s), overriding the case.
+        #[arg(long = "end-time")]
+        end_time: Option<f64>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Overwrite a non-empty output directory.
+        #[arg(long)]
+        force: bool,
+    },
+    /// List the built-in cases.
+    Cases,
+    /// Print a built-in case's TOML.
+    Case {
+        /// Preset name.
+        name: String,
+    },
+    /// Time a fixed case for a fixed number of steps and print per-phase costs.
+    Bench {
+        /// Case file or preset (default: a 119 000-particle dam break).
+        case: Option<String>,
+        /// Untimed steps first.
+        #[arg(long, default_value_t = 5)]
+        warmup: usize,
+        /// Timed steps.
+        #[arg(long, default_value_t = 20)]
+        steps: usize,
+        /// Particle spacing l0 (m), overriding the case.
+        #[arg(long)]
+        l0: Option<f64>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn threads(n: Option<usize>) -> Result<(), String> {
+    if let Some(n) = n {
+        if n == 0 {
+            return Err("--threads must be at least 1".into());
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| format!("cannot start {n} threads: {e}"))?;
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err((code, msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(code)
+        }
+    }
+}
+
+fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
+    let bad = |m: String| (2u8, m);
+    match cmd {
+        Command::Run {
+            case,
+            out,
+            l0,
+            dt,
+            end_time,
+            threads: nt,
+            force,
+        } => {
+            let name = case.unwrap_or_else(|| DEFAULT_PRESET.to_string());
+            let mut c = Case::load(&name).map_err(bad)?;
+            c.apply(&Overrides { l0, dt, end_time }).map_err(bad)?;
+            threads(nt).map_err(bad)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&c.name));
+            let mut sim = Simulation::new(c);
+            let counts = sim.counts();
+            eprintln!(
+                "mps: case {} with {} particles ({} fluid) on {} threads -> {}",
+                sim.case.name,
+                counts.total,
+                counts.fluid,
+                rayon::current_num_threads(),
+                out.display()
+            );
+            let opts = RunOptions {
+                out: out.clone(),
+                progress: true,
+                force,
+            };
+            match sim.run(&opts) {
+                Ok(s) => {
+                    eprintln!(
+                        "mps: {} steps in {:.1} s ({:.1} ms/step, {:.1} PPE iterations/step); outputs in {}",
+                        s.steps,
+                        s.wall_time,
+                        s.ms_per_step.total,
+                        s.ppe_iterations_mean,
+                        out.display()
+                    );
+                    Ok(())
+                }
+                Err(e) if e.starts_with("output directory") => Err((2, e)),
+                Err(e) => Err((3, format!("{e} (outputs so far in {})", out.display()))),
+            }
+        }
+        Command::Cases => {
+            for p in PRESETS {
+                let c = Case::from_toml(p.toml).map_err(bad)?;
+                println!("{:<28} {}", p.name, c.description);
+            }
+            Ok(())
+        }
+        Command::Case { name } => match PRESETS.iter().find(|p| p.name == name) {
+            Some(p) => {
+                print!("{}", p.toml);
+                Ok(())
+            }
+            None => Err(bad(format!("no preset named '{name}' (see `mps cases`)"))),
+        },
+        Command::Bench {
+            case,
+            warmup,
+            steps,
+            l0,
+            threads: nt,
+            json,
+        } => {
+            let mut c = match case {
+                Some(n) => Case::load(&n).map_err(bad)?,
+                None => Case::from_toml(mps::bench::BENCH_CASE).map_err(bad)?,
+            };
+            c.apply(&Overrides {
+                l0,
+                dt: None,
+                end_time: None,
+            })
+            .map_err(bad)?;
+            threads(nt).map_err(bad)?;
+            let r = mps::bench::run(c, warmup, steps).map_err(|e| (3, e))?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r).unwrap());
+            } else {
+                let m = r.ms_per_step;
+                println!(
+                    "case {}: {} particles ({} fluid), {} threads, {} timed steps",
+                    r.case, r.particles, r.fluid, r.threads, r.steps
+                );
+                println!(
+                    "ms/step: neighbours {:.1}, operators {:.1}, PPE assembly {:.1}, PPE solve {:.1}, rest {:.1}; total {:.1} (median {:.1})",
+                    m.neighbors,
+                    m.operators,
+                    m.ppe_assembly,
+                    m.ppe_solve,
+                    m.rest,
+                    m.total,
+                    r.median_step_ms
+                );
+                println!(
+                    "PPE iterations/step {:.1}; peak memory {:.0} MB",
+                    r.ppe_iterations, r.peak_memory_mb
+                );
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,249 @@
+//! Neighbour search by a cell-linked list, and the per-pair data every operator reads.
+//!
+//! Space is cut into square cells of side r_max = max(r_e, r_e,lap); a particle's neighbours
+//! lie in its own cell and the eight around it. Building the list is O(N): a counting sort of
+//! particles by cell, then one parallel pass per particle over nine cells. The result is a
+//! compressed list (CSR): particle `i`'s neighbours are `offsets[i]..offsets[i+1]`, and for each
+//! pair the offset vector r_j − r_i and both kernel weights are stored once, so the operators
+//! never recompute them. Dummy particles get empty lists: no equation is solved for them.
+
+use crate::kernel::{Reference, weight};
+use crate::math::{Real, Vector};
+use crate::particles::{Kind, Particles};
+use rayon::prelude::*;
+
+/// Particles per rayon task when building lists.
+const CHUNK: usize = 1024;
+
+/// Neighbour pairs within r_max of each particle, with their geometry.
+#[derive(Clone, Debug, Default)]
+pub struct Neighbors {
+    /// Start of each particle's list; length N + 1.
+    pub offsets: Vec<usize>,
+    /// Neighbour index j of each pair.
+    pub j: Vec<u32>,
+    /// r_j − r_i of each pair.
+    pub dr: Vec<Vector>,
+    /// W(|r_j − r_i|) with radius r_e (number density, gradient, divergence, surface).
+    pub w: Vec<Real>,
+    /// W(|r_j − r_i|) with radius r_e,lap (Laplacian).
+    pub wl: Vec<Real>,
+}
+
+impl Neighbors {
+    /// The pair range of particle `i`.
+    #[inline]
+    pub fn range(&self, i: usize) -> std::ops::Range<usize> {
+        self.offsets[i]..self.offsets[i + 1]
+    }
+
+    /// Total number of stored pairs.
+    pub fn pairs(&self) -> usize {
+        self.j.len()
+    }
+}
+
+/// The cell grid over the particles' bounding box.
+#[derive(Clone, Debug)]
+pub struct CellGrid {
+    origin: Vector,
+    size: Real,
+    nx: usize,
+    ny: usize,
+    /// Particles sorted by cell.
+    pub sorted: Vec<u32>,
+    /// Start of each cell in `sorted`; length nx·ny + 1.
+    pub start: Vec<usize>,
+}
+
+impl CellGrid {
+    /// Sorts particles into cells of side `size`. Fails if the box would need an absurd number
+    /// of cells (a particle far outside the domain), which callers report as a blow-up.
+    pub fn build(pos: &[Vector], size: Real) -> Result<Self, String> {
+        let (mut lo, mut hi) = (
+            Vector::new(Real::MAX, Real::MAX),
+            Vector::new(Real::MIN, Real::MIN),
+        );
+        for p in pos {
+            if !(p.x.is_finite() && p.y.is_finite()) {
+                return Err("a particle position is not finite".into());
+            }
+            lo.x = lo.x.min(p.x);
+            lo.y = lo.y.min(p.y);
+            hi.x = hi.x.max(p.x);
+            hi.y = hi.y.max(p.y);
+        }
+        if pos.is_empty() {
+            lo = Vector::ZERO;
+            hi = Vector::ZERO;
+        }
+        let nx = ((hi.x - lo.x) / size).floor() as usize + 1;
+        let ny = ((hi.y - lo.y) / size).floor() as usize + 1;
+        if (nx as f64) * (ny as f64) > 64.0 * (pos.len() as f64) + 1e6 {
+            return Err(format!(
+                "particles spread over {:.3} m × {:.3} m, far beyond the domain",
+                hi.x - lo.x,
+                hi.y - lo.y
+            ));
+        }
+        let mut grid = CellGrid {
+            origin: lo,
+            size,
+            nx,
+            ny,
+            sorted: Vec::new(),
+            start: Vec::new(),
+        };
+        let cells: Vec<u32> = pos.par_iter().map(|p| grid.cell_of(*p) as u32).collect();
+        let mut start = vec![0usize; nx * ny + 1];
+        for &c in &cells {
+            start[c as usize + 1] += 1;
+        }
+        for k in 0..nx * ny {
+            start[k + 1] += start[k];
+        }
+        let mut next = start.clone();
+        let mut sorted = vec![0u32; pos.len()];
+        for (i, &c) in cells.iter().enumerate() {
+            sorted[next[c as usize]] = i as u32;
+            next[c as usize] += 1;
+        }
+        grid.sorted = sorted;
+        grid.start = start;
+        Ok(grid)
+    }
+
+    #[inline]
+    fn cell_xy(&self, p: Vector) -> (usize, usize) {
+        let cx = (((p.x - self.origin.x) / self.size) as usize).min(self.nx - 1);
+        let cy = (((p.y - self.origin.y) / self.size) as usize).min(self.ny - 1);
+        (cx, cy)
+    }
+
+    #[inline]
+    fn cell_of(&self, p: Vector) -> usize {
+        let (cx, cy) = self.cell_xy(p);
+        cy * self.nx + cx
+    }
+
+    /// Calls `f(j)` for every particle in the 3×3 block of cells around `p`.
+    #[inline]
+    pub fn for_each_near(&self, p: Vector, mut f: impl FnMut(u32)) {
+        let (cx, cy) = self.cell_xy(p);
+        for y in cy.saturating_sub(1)..=(cy + 1).min(self.ny - 1) {
+            let row = y * self.nx;
+            let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
+            // Cells x0..=x1 of one row are contiguous in `sorted`.
+            for &j in &self.sorted[self.start[row + x0]..self.start[row + x1 + 1]] {
+                f(j);
+            }
+        }
+    }
+}
+
+/// Builds the neighbour lists of all particles at their current positions.
+pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, String> {
+    let (re, rel) = (reference.re, reference.re_lap);
+    let rmax = re.max(rel);
+    let grid = CellGrid::build(&particles.pos, rmax)?;
+    let pos = &particles.pos;
+    let kind = &particles.kind;
+    let rmax2 = rmax * rmax;
+    type Chunk = (Vec<u32>, Vec<u32>, Vec<Vector>, Vec<Real>, Vec<Real>);
+    let chunks: Vec<Chunk> = (0..particles.len())
+        .into_par_iter()
+        .chunks(CHUNK)
+        .map(|idx| {
+            let mut counts = Vec::with_capacity(idx.len());
+            let cap = idx.len() * 16;
+            let (mut js, mut drs, mut ws, mut wls) = (
+                Vec::with_capacity(cap),
+                Vec::with_capacity(cap),
+                Vec::with_capacity(cap),
+                Vec::with_capacity(cap),
+            );
+            for i in idx {
+                let before = js.len();
+                if kind[i] != Kind::Dummy {
+                    let pi = pos[i];
+                    grid.for_each_near(pi, |j| {
+                        if j as usize == i {
+                            return;
+                        }
+                        let d = pos[j as usize] - pi;
+                        let d2 = d.norm2();
+                        if d2 < rmax2 {
+                            let r = d2.sqrt();
+                            js.push(j);
+                            drs.push(d);
+                            ws.push(weight(r, re));
+                            wls.push(weight(r, rel));
+                        }
+                    });
+                }
+                counts.push((js.len() - before) as u32);
+            }
+            (counts, js, drs, ws, wls)
+        })
+        .collect();
+    let total: usize = chunks.iter().map(|c| c.1.len()).sum();
+    let mut nb = Neighbors {
+        offsets: Vec::with_capacity(particles.len() + 1),
+        j: Vec::with_capacity(total),
+        dr: Vec::with_capacity(total),
+        w: Vec::with_capacity(total),
+        wl: Vec::with_capacity(total),
+    };
+    nb.offsets.push(0);
+    for (counts, js, drs, ws, wls) in chunks {
+        for c in counts {
+            let last = *nb.offsets.last().unwrap();
+            nb.offsets.push(last + c as usize);
+        }
+        nb.j.extend_from_slice(&js);
+        nb.dr.extend_from_slice(&drs);
+        nb.w.extend_from_slice(&ws);
+        nb.wl.extend_from_slice(&wls);
+    }
+    Ok(nb)
+}
+
+/// A permutation that lists particles cell by cell (row-major cells), for memory locality:
+/// neighbours in space become neighbours in memory.
+pub fn cell_order(particles: &Particles, cell: Real) -> Result<Vec<u32>, String> {
+    Ok(CellGrid::build(&particles.pos, cell)?.sorted)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::NO_BODY;
+
+    #[test]
+    fn cell_list_matches_brute_force() {
+        let mut p = Particles::default();
+        let mut s: u64 = 12345;
+        for _ in 0..2000 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let x = (s >> 11) as f64 / (1u64 << 53) as f64;
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let y = (s >> 11) as f64 / (1u64 << 53) as f64;
+            p.push(Vector::new(x, 0.5 * y), Kind::Fluid, NO_BODY);
+        }
+        let r = Reference::new(0.01, 0.021, 0.03);
+        let nb = build(&p, &r).unwrap();
+        for i in (0..p.len()).step_by(37) {
+            let mut want: Vec<u32> = (0..p.len() as u32)
+                .filter(|&j| j as usize != i && (p.pos[j as usize] - p.pos[i]).norm() < 0.03)
+                .collect();
+            let mut got: Vec<u32> = nb.j[nb.range(i)].to_vec();
+            want.sort();
+            got.sort();
+            assert_eq!(want, got, "particle {i}");
+        }
+    }
+}

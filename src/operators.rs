@@ -1,0 +1,221 @@
+//! The paper's particle interaction models, each a loop over the neighbours of every particle.
+//!
+//! All operators read the pair data of [`Neighbors`] (offset r_ij = r_j − r_i, weights W) so they
+//! are evaluated at the positions the list was built at. Rows of dummy particles are empty and
+//! their results zero.
+//!
+//! **Dummy particles carry no pressure of their own.** In the pressure gradient and in the
+//! pressure Laplacian a dummy neighbour j of particle i takes the pressure of i (P_j := P_i): it
+//! mirrors the particle that looks at it. In the Laplacian its term P_j − P_i vanishes (a
+//! Neumann-like wall); in the gradient it contributes 2 P_i r_ij W/|r_ij|², which completes the
+//! support of near-wall particles so that a uniform pressure exerts no net force on them. The
+//! paper is silent on dummy pressures; this choice needs no wall-to-dummy mapping, works
+//! unchanged for moving bodies, and keeps the pairwise (momentum-conserving) form of eq. (3).
+
+use crate::kernel::Reference;
+use crate::math::{Real, Vector};
+use crate::neighbors::Neighbors;
+use crate::particles::Kind;
+use rayon::prelude::*;
+
+/// Particles per rayon task in the operator loops.
+const CHUNK: usize = 1024;
+
+/// Runs `f(i)` for every particle in parallel and collects the results in particle order.
+fn per_particle<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    (0..n).into_par_iter().with_min_len(CHUNK).map(f).collect()
+}
+
+/// Particle number density, eq. (5): ⟨n⟩_i = Σ_{j≠i} W(|r_j − r_i|).
+pub fn number_density(nb: &Neighbors) -> Vec<Real> {
+    per_particle(nb.offsets.len() - 1, |i| nb.w[nb.range(i)].iter().sum())
+}
+
+/// The asymmetry vector of free-surface detection, eq. (10):
+/// ⟨F⟩_i = (D/n⁰) Σ_{j≠i} (r_i − r_j)/|r_i − r_j| · W(r_ij). It points out of the fluid.
+pub fn asymmetry(nb: &Neighbors, r: &Reference) -> Vec<Vector> {
+    let c = r.grad_coef();
+    per_particle(nb.offsets.len() - 1, |i| {
+        let mut f = Vector::ZERO;
+        for k in nb.range(i) {
+            let d = nb.dr[k];
+            f -= (nb.w[k] / d.norm()) * d;
+        }
+        c * f
+    })
+}
+
+/// Divergence of a vector field, eq. (6):
+/// ⟨∇·Φ⟩_i = (D/n⁰) Σ_{j≠i} (Φ_j − Φ_i)·(r_j − r_i)/|r_j − r_i|² · W(|r_j − r_i|).
+pub fn divergence(nb: &Neighbors, r: &Reference, phi: &[Vector]) -> Vec<Real> {
+    let c = r.grad_coef();
+    per_particle(phi.len(), |i| {
+        let mut s = 0.0;
+        for k in nb.range(i) {
+            let d = nb.dr[k];
+            s += (phi[nb.j[k] as usize] - phi[i]).dot(d) / d.norm2() * nb.w[k];
+        }
+        c * s
+    })
+}
+
+/// Laplacian of a vector field, eq. (7) applied per component:
+/// ⟨∇²Φ⟩_i = (2D/(n⁰λ)) Σ_{j≠i} (Φ_j − Φ_i) W(|r_j − r_i|), with the Laplacian's radius.
+pub fn laplacian_vector(nb: &Neighbors, r: &Reference, phi: &[Vector]) -> Vec<Vector> {
+    let c = r.lap_coef();
+    per_particle(phi.len(), |i| {
+        let mut s = Vector::ZERO;
+        for k in nb.range(i) {
+            s += nb.wl[k] * (phi[nb.j[k] as usize] - phi[i]);
+        }
+        c * s
+    })
+}
+
+/// Laplacian of a scalar field, eq. (7):
+/// ⟨∇²φ⟩_i = (2D/(n⁰λ)) Σ_{j≠i} (φ_j − φ_i) W(|r_j − r_i|).
+pub fn laplacian(nb: &Neighbors, r: &Reference, phi: &[Real]) -> Vec<Real> {
+    let c = r.lap_coef();
+    per_particle(phi.len(), |i| {
+        let mut s = 0.0;
+        for k in nb.range(i) {
+            s += nb.wl[k] * (phi[nb.j[k] as usize] - phi[i]);
+        }
+        c * s
+    })
+}
+
+/// The momentum-conservative gradient, eq. (3):
+/// ⟨∇φ⟩_i = (D/n⁰) Σ_{j≠i} (φ_j + φ_i)/|r_j − r_i|² · (r_j − r_i) W(|r_j − r_i|).
+///
+/// With `kind` given, a dummy neighbour takes φ_j := φ_i (see the module notes).
+///
+/// On a regular lattice with full support it is exact for linear fields. On an irregular
+/// arrangement the term 2φ_i Σ_j r_ij W/|r_ij|² no longer cancels: for the pressure it acts as
+/// a repulsion from crowded neighbours, which keeps the particle distribution regular, and it
+/// is what makes the pair forces equal and opposite (momentum conservation).
+pub fn gradient(nb: &Neighbors, r: &Reference, phi: &[Real], kind: Option<&[Kind]>) -> Vec<Vector> {
+    let c = r.grad_coef();
+    per_particle(phi.len(), |i| {
+        let mut g = Vector::ZERO;
+        for k in nb.range(i) {
+            let j = nb.j[k] as usize;
+            let pj = match kind {
+                Some(kind) if kind[j] == Kind::Dummy => phi[i],
+                _ => phi[j],
+            };
+            let d = nb.dr[k];
+            g += ((pj + phi[i]) * nb.w[k] / d.norm2()) * d;
+        }
+        c * g
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbors;
+    use crate::particles::{NO_BODY, Particles};
+
+    /// A square lattice of `n`×`n` particles of spacing `l0`, optionally jittered.
+    fn lattice(n: usize, l0: Real, jitter: Real) -> Particles {
+        let mut p = Particles::default();
+        let mut s: u64 = 99;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for i in 0..n {
+            for j in 0..n {
+                let x = (i as Real + jitter * rnd()) * l0;
+                let y = (j as Real + jitter * rnd()) * l0;
+                p.push(Vector::new(x, y), Kind::Fluid, NO_BODY);
+            }
+        }
+        p
+    }
+
+    /// Particles at least `margin` spacings from the lattice edge (full support).
+    fn interior(p: &Particles, n: usize, l0: Real, margin: Real) -> Vec<usize> {
+        let lo = margin * l0;
+        let hi = (n as Real - 1.0 - margin) * l0;
+        (0..p.len())
+            .filter(|&i| {
+                let q = p.pos[i];
+                q.x >= lo && q.x <= hi && q.y >= lo && q.y <= hi
+            })
+            .collect()
+    }
+
+    #[test]
+    fn operators_exact_on_regular_lattice() {
+        let (n, l0) = (20, 0.01);
+        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+        let p = lattice(n, l0, 0.0);
+        let nb = neighbors::build(&p, &r).unwrap();
+        let inner = interior(&p, n, l0, 3.0);
+        // Number density equals n0 with full support; asymmetry vanishes.
+        let nd = number_density(&nb);
+        let f = asymmetry(&nb, &r);
+        // Gradient of φ = 3x − 2y + 5 is (3, −2).
+        let phi: Vec<Real> = p.pos.iter().map(|q| 3.0 * q.x - 2.0 * q.y + 5.0).collect();
+        let g = gradient(&nb, &r, &phi, None);
+        // Divergence of Φ = (2x + y, x − 4y) is −2.
+        let v: Vec<Vector> = p
+            .pos
+            .iter()
+            .map(|q| Vector::new(2.0 * q.x + q.y, q.x - 4.0 * q.y))
+            .collect();
+        let d = divergence(&nb, &r, &v);
+        // Laplacian of φ = x² + 3y² is 8.
+        let q2: Vec<Real> = p.pos.iter().map(|q| q.x * q.x + 3.0 * q.y * q.y).collect();
+        let l = laplacian(&nb, &r, &q2);
+        for &i in &inner {
+            assert!((nd[i] - r.n0).abs() < 1e-12 * r.n0);
+            assert!(f[i].norm() < 1e-12);
+            assert!((g[i] - Vector::new(3.0, -2.0)).norm() < 1e-9, "{:?}", g[i]);
+            assert!((d[i] + 2.0).abs() < 1e-9, "{}", d[i]);
+            assert!((l[i] - 8.0).abs() < 1e-8, "{}", l[i]);
+        }
+    }
+
+    #[test]
+    fn operators_close_on_jittered_lattice() {
+        // Positions jittered by ±5% of l0: the divergence is no longer exact; the tolerance
+        // bounds its error on this arrangement (RMS over interior particles). The gradient of
+        // eq. (3) and the Laplacian of eq. (7) are left out: neither is consistent on an
+        // irregular arrangement (their zeroth- and first-order moments Σ r_ij W do not vanish),
+        // which is a property of the paper's operators, not of this implementation.
+        let (n, l0) = (30, 0.01);
+        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+        let p = lattice(n, l0, 0.1);
+        let nb = neighbors::build(&p, &r).unwrap();
+        let inner = interior(&p, n, l0, 3.0);
+        let v: Vec<Vector> = p
+            .pos
+            .iter()
+            .map(|q| Vector::new(2.0 * q.x + q.y, q.x - 4.0 * q.y))
+            .collect();
+        let dv = divergence(&nb, &r, &v);
+        let rms = |e: &dyn Fn(usize) -> Real| {
+            (inner.iter().map(|&i| e(i).powi(2)).sum::<Real>() / inner.len() as Real).sqrt()
+        };
+        let ed = rms(&|i| dv[i] + 2.0) / 2.0;
+        assert!(ed < 0.10, "divergence relative RMS error {ed}");
+    }
+
+    #[test]
+    fn flat_surface_particle_has_reference_asymmetry() {
+        let (n, l0) = (20, 0.01);
+        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+        let p = lattice(n, l0, 0.0);
+        let nb = neighbors::build(&p, &r).unwrap();
+        let f = asymmetry(&nb, &r);
+        // Middle of the top row: F points up with magnitude |F|⁰.
+        let i = (n / 2) * n + (n - 1);
+        assert!((f[i].norm() - r.f0).abs() < 1e-12);
+        assert!(f[i].y > 0.0 && f[i].x.abs() < 1e-12);
+    }
+}

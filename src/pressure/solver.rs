@@ -1,0 +1,266 @@
+//! Krylov solvers for the pressure Poisson equation.
+//!
+//! - [`Cg`]: preconditioned conjugate gradient, for the symmetric positive definite system that
+//!   the MPS Laplacian gives with constant n⁰ and λ (the default, with the AMG preconditioner).
+//! - [`BiCgStab`]: the paper's BiCGSTAB, for users who want the paper's solver or a non-symmetric
+//!   variant of the matrix.
+//!
+//! Both stop when the relative residual ‖b − A x‖/‖b‖ falls to the tolerance, start from the
+//! given `x` (the previous step's pressure: warm start) and report iterations and the final
+//! relative residual.
+
+use super::amg::{Amg, AmgOptions};
+use super::csr::{Csr, axpy, dot, norm};
+use super::precond::{Jacobi, Preconditioner};
+use rayon::prelude::*;
+
+/// Outcome of one pressure solve.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SolveStats {
+    /// Krylov iterations taken.
+    pub iterations: usize,
+    /// Final relative residual ‖b − A x‖/‖b‖.
+    pub residual: f64,
+    /// Whether the tolerance was reached.
+    pub converged: bool,
+}
+
+/// The preconditioner a solver builds for each new matrix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PrecondKind {
+    /// Diagonal scaling.
+    Jacobi,
+    /// Smoothed-aggregation algebraic multigrid, one V-cycle per application.
+    Amg,
+}
+
+impl PrecondKind {
+    fn build(self, a: &Csr) -> Box<dyn Preconditioner> {
+        match self {
+            PrecondKind::Jacobi => Box::new(Jacobi::new(a)),
+            PrecondKind::Amg => Box::new(Amg::new(a, &AmgOptions::default())),
+        }
+    }
+}
+
+/// A solver of A x = b for the pressure.
+pub trait PressureSolver: Send {
+    /// Solves A x = b from the initial guess in `x`, to relative residual `tol`, in at most
+    /// `max_iter` iterations.
+    fn solve(&mut self, a: &Csr, b: &[f64], x: &mut [f64], tol: f64, max_iter: usize)
+    -> SolveStats;
+}
+
+/// r ← b − A x; returns ‖r‖.
+fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
+    a.matvec(x, r);
+    r.par_iter_mut().zip(b).for_each(|(ri, bi)| *ri = bi - *ri);
+    norm(r)
+}
+
+/// Preconditioned conjugate gradient.
+pub struct Cg {
+    /// Preconditioner built for each matrix.
+    pub precond: PrecondKind,
+}
+
+impl PressureSolver for Cg {
+    fn solve(
+        &mut self,
+        a: &Csr,
+        b: &[f64],
+        x: &mut [f64],
+        tol: f64,
+        max_iter: usize,
+    ) -> SolveStats {
+        let n = b.len();
+        let bnorm = norm(b);
+        if bnorm == 0.0 {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            return SolveStats {
+                iterations: 0,
+                residual: 0.0,
+                converged: true,
+            };
+        }
+        let m = self.precond.build(a);
+        let mut r = vec![0.0; n];
+        let mut rn = residual(a, b, x, &mut r);
+        let mut z = vec![0.0; n];
+        let mut q = vec![0.0; n];
+        m.apply(&r, &mut z);
+        let mut p = z.clone();
+        let mut rz = dot(&r, &z);
+        let mut it = 0;
+        while rn / bnorm > tol && it < max_iter {
+            a.matvec(&p, &mut q);
+            let pq = dot(&p, &q);
+            if pq <= 0.0 || !pq.is_finite() {
+                break;
+            }
+            let alpha = rz / pq;
+            axpy(alpha, &p, x);
+            axpy(-alpha, &q, &mut r);
+            rn = norm(&r);
+            it += 1;
+            if rn / bnorm <= tol {
+                break;
+            }
+            m.apply(&r, &mut z);
+            let rz_new = dot(&r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            p.par_iter_mut()
+                .zip(&z)
+                .for_each(|(pi, zi)| *pi = zi + beta * *pi);
+        }
+        // Report the true residual, not the recurrence's.
+        let res = residual(a, b, x, &mut r) / bnorm;
+        SolveStats {
+            iterations: it,
+            residual: res,
+            converged: res <= tol * 10.0 && res.is_finite(),
+        }
+    }
+}
+
+/// Preconditioned BiCGSTAB (van der Vorst), right-preconditioned.
+pub struct BiCgStab {
+    /// Preconditioner built for each matrix.
+    pub precond: PrecondKind,
+}
+
+impl PressureSolver for BiCgStab {
+    fn solve(
+        &mut self,
+        a: &Csr,
+        b: &[f64],
+        x: &mut [f64],
+        tol: f64,
+        max_iter: usize,
+    ) -> SolveStats {
+        let n = b.len();
+        let bnorm = norm(b);
+        if bnorm == 0.0 {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            return SolveStats {
+                iterations: 0,
+                residual: 0.0,
+                converged: true,
+            };
+        }
+        let m = self.precond.build(a);
+        let mut r = vec![0.0; n];
+        let mut rn = residual(a, b, x, &mut r);
+        let r0 = r.clone();
+        let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
+        let mut v = vec![0.0; n];
+        let mut p = vec![0.0; n];
+        let mut y = vec![0.0; n];
+        let mut s = vec![0.0; n];
+        let mut zs = vec![0.0; n];
+        let mut t = vec![0.0; n];
+        let mut it = 0;
+        while rn / bnorm > tol && it < max_iter {
+            let rho_new = dot(&r0, &r);
+            if rho_new == 0.0 || !rho_new.is_finite() {
+                break;
+            }
+            let beta = (rho_new / rho) * (alpha / omega);
+            rho = rho_new;
+            p.par_iter_mut()
+                .zip(&r)
+                .zip(&v)
+                .for_each(|((pi, ri), vi)| *pi = ri + beta * (*pi - omega * vi));
+            m.apply(&p, &mut y);
+            a.matvec(&y, &mut v);
+            alpha = rho / dot(&r0, &v);
+            s.par_iter_mut()
+                .zip(&r)
+                .zip(&v)
+                .for_each(|((si, ri), vi)| *si = ri - alpha * vi);
+            it += 1;
+            if norm(&s) / bnorm <= tol {
+                axpy(alpha, &y, x);
+                break;
+            }
+            m.apply(&s, &mut zs);
+            a.matvec(&zs, &mut t);
+            omega = dot(&t, &s) / dot(&t, &t);
+            axpy(alpha, &y, x);
+            axpy(omega, &zs, x);
+            r.par_iter_mut()
+                .zip(&s)
+                .zip(&t)
+                .for_each(|((ri, si), ti)| *ri = si - omega * ti);
+            rn = norm(&r);
+            if omega == 0.0 || !omega.is_finite() {
+                break;
+            }
+        }
+        let res = residual(a, b, x, &mut r) / bnorm;
+        SolveStats {
+            iterations: it,
+            residual: res,
+            converged: res <= tol * 10.0 && res.is_finite(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 5-point Poisson matrix on an m×m grid with Dirichlet boundary.
+    fn poisson(m: usize) -> Csr {
+        let mut t = Vec::new();
+        for i in 0..m {
+            for j in 0..m {
+                let k = i * m + j;
+                t.push((k, k, 4.0));
+                if i > 0 {
+                    t.push((k, k - m, -1.0));
+                }
+                if i + 1 < m {
+                    t.push((k, k + m, -1.0));
+                }
+                if j > 0 {
+                    t.push((k, k - 1, -1.0));
+                }
+                if j + 1 < m {
+                    t.push((k, k + 1, -1.0));
+                }
+            }
+        }
+        Csr::from_triplets(m * m, m * m, &t)
+    }
+
+    #[test]
+    fn every_solver_reaches_the_tolerance() {
+        let a = poisson(40);
+        let b: Vec<f64> = (0..a.nrows)
+            .map(|i| ((i * 7919) % 13) as f64 - 6.0)
+            .collect();
+        let mut solvers: Vec<Box<dyn PressureSolver>> = vec![
+            Box::new(Cg {
+                precond: PrecondKind::Jacobi,
+            }),
+            Box::new(Cg {
+                precond: PrecondKind::Amg,
+            }),
+            Box::new(BiCgStab {
+                precond: PrecondKind::Jacobi,
+            }),
+            Box::new(BiCgStab {
+                precond: PrecondKind::Amg,
+            }),
+        ];
+        for s in solvers.iter_mut() {
+            let mut x = vec![0.0; a.nrows];
+            let st = s.solve(&a, &b, &mut x, 1e-10, 2000);
+            let mut r = vec![0.0; a.nrows];
+            let res = residual(&a, &b, &x, &mut r) / norm(&b);
+            assert!(st.converged && res <= 1e-9, "{st:?} {res}");
+        }
+    }
+}

@@ -1,0 +1,407 @@
+//! A run: particles built from the case, the time loop, diagnostics and outputs.
+
+use crate::boundary;
+use crate::case::Case;
+use crate::math::{Real, Vector};
+use crate::output::{FrameIndex, Series, write_atomic};
+use crate::particles::{Kind, Particles};
+use crate::step::{StepStats, Stepper};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A simulation in memory: the case, the particles and the stepper.
+pub struct Simulation {
+    /// The resolved case.
+    pub case: Case,
+    /// All particles.
+    pub particles: Particles,
+    /// The time stepper.
+    pub stepper: Stepper,
+    /// Simulated time (s).
+    pub t: Real,
+    /// Statistics of the last step.
+    pub last: StepStats,
+    /// Pressure solves that did not reach the tolerance, in all.
+    pub ppe_failures: usize,
+    failures_in_row: usize,
+}
+
+/// Options of [`Simulation::run`].
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Output directory.
+    pub out: PathBuf,
+    /// Show a progress line on the terminal (ignored when stderr is not a terminal).
+    pub progress: bool,
+    /// Overwrite an existing non-empty output directory.
+    pub force: bool,
+}
+
+/// What a finished run reports.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Summary {
+    /// Case name.
+    pub case: String,
+    /// Wall-clock time of the time loop (s).
+    pub wall_time: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated end time (s).
+    pub t_end: Real,
+    /// Particle counts by kind.
+    pub particles: Counts,
+    /// Mean wall-clock time per step of each phase (ms).
+    pub ms_per_step: PhaseMs,
+    /// Mean PPE iterations per step.
+    pub ppe_iterations_mean: f64,
+    /// Pressure solves that did not reach the tolerance.
+    pub ppe_failures: usize,
+    /// Frames written.
+    pub frames: usize,
+    /// Operator constants.
+    pub reference: crate::kernel::Reference,
+}
+
+/// Particle counts.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Counts {
+    /// Fluid particles.
+    pub fluid: usize,
+    /// Wall particles.
+    pub wall: usize,
+    /// Dummy particles.
+    pub dummy: usize,
+    /// All particles.
+    pub total: usize,
+}
+
+/// Per-phase milliseconds per step.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct PhaseMs {
+    /// Neighbour search.
+    pub neighbors: f64,
+    /// Operators.
+    pub operators: f64,
+    /// PPE assembly.
+    pub ppe_assembly: f64,
+    /// PPE solve.
+    pub ppe_solve: f64,
+    /// The rest.
+    pub rest: f64,
+    /// Whole step.
+    pub total: f64,
+}
+
+impl Simulation {
+    /// Builds the particles of a checked case: tank walls, then fluid blocks.
+    pub fn new(case: Case) -> Self {
+        let l0 = case.particles.l0;
+        let rmax = l0 * case.particles.re.max(case.particles.re_laplacian);
+        let mut particles = Particles::default();
+        for b in &case.fluid {
+            boundary::add_block(&mut particles, l0, b.x, b.y, |_| false);
+        }
+        boundary::add_tank(&mut particles, l0, rmax, case.tank.width, case.tank.height);
+        let stepper = Stepper::new(&case);
+        Simulation {
+            case,
+            particles,
+            stepper,
+            t: 0.0,
+            last: StepStats::default(),
+            ppe_failures: 0,
+            failures_in_row: 0,
+        }
+    }
+
+    /// Particle counts by kind.
+    pub fn counts(&self) -> Counts {
+        let p = &self.particles;
+        Counts {
+            fluid: p.count(Kind::Fluid),
+            wall: p.count(Kind::Wall),
+            dummy: p.count(Kind::Dummy),
+            total: p.len(),
+        }
+    }
+
+    /// Advances one step and checks the result.
+    pub fn step(&mut self) -> Result<(), String> {
+        let dt = self.case.time.dt;
+        let st = self.stepper.step(&mut self.particles, dt, |_, _| {})?;
+        self.t += dt;
+        self.last = st;
+        if st.ppe_converged {
+            self.failures_in_row = 0;
+        } else {
+            self.ppe_failures += 1;
+            self.failures_in_row += 1;
+            if self.failures_in_row >= self.case.pressure.max_failures {
+                return Err(format!(
+                    "the pressure solve failed to converge {} steps in a row (last relative residual {:.3e} after {} iterations) at t = {:.5} s",
+                    self.failures_in_row, st.ppe_residual, st.ppe_iterations, self.t
+                ));
+            }
+        }
+        self.check_health()
+    }
+
+    /// Stops on non-finite values or particles far outside the tank.
+    fn check_health(&self) -> Result<(), String> {
+        let p = &self.particles;
+        let (w, h) = (self.case.tank.width, self.case.tank.height);
+        let margin = 0.5 * w.max(h) + 10.0 * self.case.particles.l0;
+        for i in 0..p.len() {
+            let (x, u) = (p.pos[i], p.vel[i]);
+            if !(x.x.is_finite()
+                && x.y.is_finite()
+                && u.x.is_finite()
+                && u.y.is_finite()
+                && p.p[i].is_finite())
+            {
+                return Err(format!(
+                    "particle {} has a non-finite position, velocity or pressure at t = {:.5} s",
+                    p.id[i], self.t
+                ));
+            }
+            if x.x < -margin || x.x > w + margin || x.y < -margin || x.y > h + 2.0 * margin {
+                return Err(format!(
+                    "particle {} left the domain at ({:.4}, {:.4}) m, t = {:.5} s",
+                    p.id[i], x.x, x.y, self.t
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Names of the `series.csv` columns.
+    pub fn columns(&self) -> Vec<String> {
+        let mut c: Vec<String> = [
+            "t",
+            "dt",
+            "n_fluid",
+            "ppe_iterations",
+            "ppe_residual",
+            "max_speed",
+            "kinetic_energy",
+            "n_surface",
+            "n_escaped",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        if self.case.output.front {
+            c.push("front_x".into());
+        }
+        for pr in &self.case.output.probe {
+            c.push(format!("p_{}", pr.name));
+        }
+        c
+    }
+
+    /// The current row of `series.csv`, matching [`Simulation::columns`].
+    pub fn row(&self) -> Vec<Real> {
+        let p = &self.particles;
+        let l0 = self.case.particles.l0;
+        let m = self.case.physics.density * l0 * l0;
+        let (w, _) = (self.case.tank.width, self.case.tank.height);
+        let mut n_fluid = 0usize;
+        let (mut vmax, mut ke, mut front, mut escaped) = (0.0f64, 0.0, Real::MIN, 0usize);
+        for i in 0..p.len() {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            n_fluid += 1;
+            let u2 = p.vel[i].norm2();
+            vmax = vmax.max(u2);
+            ke += 0.5 * m * u2;
+            front = front.max(p.pos[i].x);
+            let x = p.pos[i];
+            if x.x < -0.5 * l0 || x.x > w + 0.5 * l0 || x.y < -0.5 * l0 {
+                escaped += 1;
+            }
+        }
+        let mut r = vec![
+            self.t,
+            self.case.time.dt,
+            n_fluid as Real,
+            self.last.ppe_iterations as Real,
+            self.last.ppe_residual,
+            vmax.sqrt(),
+            ke,
+            self.last.n_surface as Real,
+            escaped as Real,
+        ];
+        if self.case.output.front {
+            r.push(front + 0.5 * l0);
+        }
+        for pr in &self.case.output.probe {
+            r.push(self.probe_pressure(Vector::new(pr.x, pr.y), pr.radius * l0));
+        }
+        r
+    }
+
+    /// Mean pressure of the fluid and wall particles within `radius` of `at` (0 if none).
+    pub fn probe_pressure(&self, at: Vector, radius: Real) -> Real {
+        let p = &self.particles;
+        let (mut s, mut k) = (0.0, 0usize);
+        for i in 0..p.len() {
+            if p.kind[i] != Kind::Dummy && (p.pos[i] - at).norm() <= radius {
+                s += p.p[i];
+                k += 1;
+            }
+        }
+        if k > 0 { s / k as Real } else { 0.0 }
+    }
+
+    /// Runs to the case's end time, writing `case.toml`, `series.csv`, `frames/` and
+    /// `summary.json` into `opts.out`.
+    pub fn run(&mut self, opts: &RunOptions) -> Result<Summary, String> {
+        let out = &opts.out;
+        prepare_dir(out, opts.force)?;
+        let io = |e: std::io::Error| format!("cannot write to {}: {e}", out.display());
+        write_atomic(&out.join("case.toml"), self.case.to_toml().as_bytes()).map_err(io)?;
+        let mut series = Series::create(&out.join("series.csv"), &self.columns()).map_err(io)?;
+        let mut frames = if self.case.output.frames {
+            Some(FrameIndex::new(&out.join("frames")).map_err(io)?)
+        } else {
+            None
+        };
+        let dt = self.case.time.dt;
+        let nsteps = ((self.case.time.end - self.t) / dt - 1e-9).ceil().max(0.0) as u64;
+        let every = self.case.time.output_interval;
+        let mut next_frame = self.t;
+        let mut progress = Progress::new(opts.progress, nsteps);
+        let start = Instant::now();
+        let mut result = Ok(());
+        if let Some(f) = frames.as_mut() {
+            f.write(self.t, &self.particles).map_err(io)?;
+            next_frame += every;
+        }
+        for k in 0..nsteps {
+            if let Err(e) = self.step() {
+                result = Err(e);
+                break;
+            }
+            series.row(&self.row()).map_err(io)?;
+            if let Some(f) = frames.as_mut() {
+                if self.t >= next_frame - 1e-9 * dt {
+                    f.write(self.t, &self.particles).map_err(io)?;
+                    next_frame += every;
+                }
+            }
+            progress.update(k + 1, self.t);
+        }
+        progress.finish();
+        series.flush().map_err(io)?;
+        if result.is_err() {
+            // Keep the last state for inspection.
+            if let Some(f) = frames.as_mut() {
+                let _ = f.write(self.t, &self.particles);
+            }
+        }
+        let summary = self.summary(
+            start.elapsed().as_secs_f64(),
+            frames.as_ref().map_or(0, |f| f.len()),
+        );
+        let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+        write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(io)?;
+        result.map(|_| summary)
+    }
+
+    /// The summary of the run so far.
+    pub fn summary(&self, wall_time: f64, frames: usize) -> Summary {
+        let tm = self.stepper.timings;
+        let steps = self.stepper.steps.max(1) as f64;
+        let ms = |s: f64| 1e3 * s / steps;
+        Summary {
+            case: self.case.name.clone(),
+            wall_time,
+            steps: self.stepper.steps,
+            t_end: self.t,
+            particles: self.counts(),
+            ms_per_step: PhaseMs {
+                neighbors: ms(tm.neighbors),
+                operators: ms(tm.operators),
+                ppe_assembly: ms(tm.assembly),
+                ppe_solve: ms(tm.solve),
+                rest: ms(tm.rest),
+                total: ms(tm.total()),
+            },
+            ppe_iterations_mean: self.stepper.ppe_iterations_total as f64 / steps,
+            ppe_failures: self.ppe_failures,
+            frames,
+            reference: self.stepper.reference,
+        }
+    }
+}
+
+/// Creates the output directory; refuses a non-empty one unless `force`.
+fn prepare_dir(out: &Path, force: bool) -> Result<(), String> {
+    if out.exists() {
+        let non_empty = std::fs::read_dir(out)
+            .map_err(|e| format!("cannot read output directory {}: {e}", out.display()))?
+            .next()
+            .is_some();
+        if non_empty && !force {
+            return Err(format!(
+                "output directory {} is not empty (use --force to overwrite)",
+                out.display()
+            ));
+        }
+        if non_empty {
+            let frames = out.join("frames");
+            if frames.exists() {
+                std::fs::remove_dir_all(&frames)
+                    .map_err(|e| format!("cannot clear {}: {e}", frames.display()))?;
+            }
+        }
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| format!("cannot create output directory {}: {e}", out.display()))
+}
+
+/// A one-line progress display on stderr: step, t, ETA. Silent when stderr is not a terminal.
+struct Progress {
+    on: bool,
+    total: u64,
+    start: Instant,
+    last: Instant,
+}
+
+impl Progress {
+    fn new(want: bool, total: u64) -> Self {
+        let now = Instant::now();
+        Progress {
+            on: want && std::io::stderr().is_terminal(),
+            total,
+            start: now,
+            last: now,
+        }
+    }
+
+    fn update(&mut self, done: u64, t: Real) {
+        if !self.on || (self.last.elapsed().as_secs_f64() < 0.2 && done < self.total) {
+            return;
+        }
+        self.last = Instant::now();
+        let el = self.start.elapsed().as_secs_f64();
+        let eta = el / done as f64 * (self.total - done) as f64;
+        let frac = done as f64 / self.total.max(1) as f64;
+        let width = 30;
+        let filled = (frac * width as f64) as usize;
+        eprint!(
+            "\r[{}{}] step {done}/{} t = {t:.4} s  elapsed {el:.0} s  ETA {eta:.0} s ",
+            "#".repeat(filled),
+            "-".repeat(width - filled),
+            self.total
+        );
+    }
+
+    fn finish(&self) {
+        if self.on {
+            eprintln!();
+        }
+    }
+}

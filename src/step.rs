@@ -1,0 +1,283 @@
+//! One time step of the improved MPS method, in the order the method states it.
+//!
+//! The fractional-step (SMAC-like) algorithm, from time level n to n + 1:
+//!
+//! 1. **Neighbours at rⁿ.** The cell-linked list is built at the positions of level n.
+//! 2. **Explicit part.** For fluid particles, viscosity and gravity give
+//!    u* = uⁿ + Δt (ν ⟨∇²u⟩ⁿ + g), with the Laplacian eq. (7) evaluated at rⁿ from uⁿ (wall and
+//!    dummy particles enter with their own velocity: zero for the tank, the rigid-body velocity
+//!    for a body: no-slip), and r* = rⁿ + Δt u*.
+//! 3. **Neighbours at r*.** The list is rebuilt at the predicted positions; everything below is
+//!    evaluated there.
+//! 4. **Number density and free surface.** ⟨n*⟩ by eq. (5); ⟨F⟩ by eq. (10); surface particles by
+//!    eq. (11) with the density pre-filter of [`crate::surface`]. Surface particles, and wall
+//!    particles with no fluid neighbour, are Dirichlet particles with P = 0.
+//! 5. **Pressure.** The mixed-source PPE eq. (9) with ⟨∇·u*⟩ by eq. (6) is assembled
+//!    ([`crate::pressure`]) and solved for P^{n+1}, warm-started from Pⁿ.
+//! 6. **Negative pressures.** With `pressure.clamp_negative` (the default), negative pressures
+//!    are set to zero before the gradient. The paper does not say what it does; without a
+//!    cavitation model, a free-surface particle flow cannot sustain tension, and the tensile
+//!    pairwise forces of eq. (3) at negative pressure make particles cluster. Turning it off keeps
+//!    the raw solution.
+//! 7. **Correction.** u' = −(Δt/ρ) ⟨∇P^{n+1}⟩ by eq. (3) at r*; u^{n+1} = u* + u',
+//!    r^{n+1} = r* + Δt u'.
+//! 8. **Collisions.** The collision model of [`crate::collision`] (not in the paper) corrects
+//!    pairs that came closer than d_c.
+
+use crate::case::Case;
+use crate::collision::Collision;
+use crate::kernel::Reference;
+use crate::math::{Real, Vector};
+use crate::neighbors::{self, Neighbors};
+use crate::operators;
+use crate::particles::{Kind, Particles};
+use crate::pressure::solver::{BiCgStab, Cg, PrecondKind, PressureSolver};
+use crate::pressure::{self, NOT_UNKNOWN};
+use crate::surface::SurfaceDetector;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Wall-clock time spent in each phase of the step, accumulated over steps (s).
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct Timings {
+    /// Neighbour search (both searches, and reordering).
+    pub neighbors: f64,
+    /// Operators: viscosity, number density, asymmetry, divergence, gradient.
+    pub operators: f64,
+    /// PPE assembly.
+    pub assembly: f64,
+    /// PPE solve (preconditioner set-up included).
+    pub solve: f64,
+    /// Everything else: updates, surface flags, checks.
+    pub rest: f64,
+}
+
+impl Timings {
+    /// Sum of all phases.
+    pub fn total(&self) -> f64 {
+        self.neighbors + self.operators + self.assembly + self.solve + self.rest
+    }
+}
+
+/// What one step recorded.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StepStats {
+    /// Krylov iterations of the pressure solve.
+    pub ppe_iterations: usize,
+    /// Final relative residual of the pressure solve.
+    pub ppe_residual: Real,
+    /// Whether the solve reached its tolerance.
+    pub ppe_converged: bool,
+    /// Number of PPE unknowns.
+    pub ppe_unknowns: usize,
+    /// Free-surface particles.
+    pub n_surface: usize,
+    /// Groups of unknowns tied to P = 0 at one particle (no free surface).
+    pub pinned: usize,
+}
+
+/// The state advanced by [`Stepper::step`], apart from the particles themselves.
+pub struct Stepper {
+    /// Operator constants.
+    pub reference: Reference,
+    /// Surface detection settings.
+    pub detector: SurfaceDetector,
+    /// Neighbour lists at r* of the last step.
+    pub nb: Neighbors,
+    solver: Box<dyn PressureSolver>,
+    gravity: Vector,
+    rho: Real,
+    nu: Real,
+    gamma: Real,
+    tol: Real,
+    max_iter: usize,
+    clamp: bool,
+    collision: Collision,
+    reorder_every: usize,
+    /// Accumulated phase timings.
+    pub timings: Timings,
+    /// Steps taken.
+    pub steps: u64,
+    /// PPE iterations summed over all steps.
+    pub ppe_iterations_total: u64,
+}
+
+/// Builds the pressure solver named in the case.
+pub fn make_solver(name: &str) -> Box<dyn PressureSolver> {
+    match name {
+        "cg-jacobi" => Box::new(Cg {
+            precond: PrecondKind::Jacobi,
+        }),
+        "bicgstab-jacobi" => Box::new(BiCgStab {
+            precond: PrecondKind::Jacobi,
+        }),
+        "bicgstab-amg" => Box::new(BiCgStab {
+            precond: PrecondKind::Amg,
+        }),
+        _ => Box::new(Cg {
+            precond: PrecondKind::Amg,
+        }),
+    }
+}
+
+impl Stepper {
+    /// A stepper for a checked case.
+    pub fn new(case: &Case) -> Self {
+        let l0 = case.particles.l0;
+        let reference =
+            Reference::new(l0, case.particles.re * l0, case.particles.re_laplacian * l0);
+        Stepper {
+            reference,
+            detector: SurfaceDetector {
+                alpha: case.surface.alpha,
+                density_threshold: case.surface.density_threshold,
+            },
+            nb: Neighbors::default(),
+            solver: make_solver(&case.pressure.solver),
+            gravity: Vector::new(0.0, -case.physics.gravity),
+            rho: case.physics.density,
+            nu: case.physics.viscosity,
+            gamma: case.pressure.gamma,
+            tol: case.pressure.tolerance,
+            max_iter: case.pressure.max_iterations,
+            clamp: case.pressure.clamp_negative,
+            collision: Collision {
+                distance: case.collision.distance * l0,
+                wall_distance: case.collision.wall_distance * l0,
+                restitution: case.collision.restitution,
+            },
+            reorder_every: case.neighbors.reorder_every,
+            timings: Timings::default(),
+            steps: 0,
+            ppe_iterations_total: 0,
+        }
+    }
+
+    /// Advances the particles by one step of length `dt`. Rigid-body particles are moved by
+    /// `move_bodies(particles, dt)` between the explicit part and the pressure (step 2).
+    pub fn step(
+        &mut self,
+        p: &mut Particles,
+        dt: Real,
+        mut move_bodies: impl FnMut(&mut Particles, Real),
+    ) -> Result<StepStats, String> {
+        let r = self.reference;
+        let mut clock = Instant::now();
+        let mut lap = |slot: &mut f64| {
+            let now = Instant::now();
+            *slot += (now - clock).as_secs_f64();
+            clock = now;
+        };
+
+        // Reorder by cell now and then, for memory locality.
+        if self.reorder_every > 0 && self.steps % self.reorder_every as u64 == 0 {
+            let perm = neighbors::cell_order(p, r.re.max(r.re_lap))?;
+            p.permute(&perm);
+        }
+        // 1. Neighbours at rⁿ.
+        let nb = neighbors::build(p, &r)?;
+        lap(&mut self.timings.neighbors);
+
+        // 2. Explicit viscosity and gravity: u*, r*.
+        let visc = operators::laplacian_vector(&nb, &r, &p.vel);
+        lap(&mut self.timings.operators);
+        let (nu, g) = (self.nu, self.gravity);
+        p.vel
+            .par_iter_mut()
+            .zip(p.pos.par_iter_mut())
+            .zip(p.kind.par_iter())
+            .zip(visc.par_iter())
+            .for_each(|(((u, x), k), v)| {
+                if *k == Kind::Fluid {
+                    *u += dt * (nu * *v + g);
+                    *x += dt * *u;
+                }
+            });
+        move_bodies(p, dt);
+        lap(&mut self.timings.rest);
+
+        // 3. Neighbours at r*.
+        self.nb = neighbors::build(p, &r)?;
+        let nb = &self.nb;
+        lap(&mut self.timings.neighbors);
+
+        // 4. Number density, asymmetry, divergence at r*.
+        p.n = operators::number_density(nb);
+        let f = operators::asymmetry(nb, &r);
+        let div = operators::divergence(nb, &r, &p.vel);
+        lap(&mut self.timings.operators);
+        p.surface = self.detector.detect(&r, &p.kind, &p.n, &f);
+        let kind = &p.kind;
+        let dirichlet: Vec<bool> = (0..p.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|i| {
+                p.surface[i]
+                    || (kind[i] == Kind::Wall
+                        && !nb.j[nb.range(i)]
+                            .iter()
+                            .any(|&j| kind[j as usize] == Kind::Fluid))
+            })
+            .collect();
+        let (rho, gamma, n0) = (self.rho, self.gamma, r.n0);
+        let source: Vec<Real> = (0..p.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|i| {
+                (1.0 - gamma) * rho / dt * div[i] - gamma * rho / (dt * dt) * (p.n[i] - n0) / n0
+            })
+            .collect();
+        lap(&mut self.timings.rest);
+
+        // 5. Assemble and solve the PPE, warm-started from the previous pressure.
+        let sys = pressure::assemble(&p.kind, &dirichlet, nb, &r, &source);
+        let mut x: Vec<Real> = sys.particle_of.iter().map(|&i| p.p[i as usize]).collect();
+        lap(&mut self.timings.assembly);
+        let st = self
+            .solver
+            .solve(&sys.matrix, &sys.rhs, &mut x, self.tol, self.max_iter);
+        lap(&mut self.timings.solve);
+
+        // 6. Scatter, Dirichlet values, negative pressures.
+        let clamp = self.clamp;
+        p.p.par_iter_mut().enumerate().for_each(|(i, pi)| {
+            let u = sys.unknown_of[i];
+            let v = if u == NOT_UNKNOWN { 0.0 } else { x[u as usize] };
+            *pi = if clamp { v.max(0.0) } else { v };
+        });
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err("the pressure solve produced a non-finite pressure".into());
+        }
+        lap(&mut self.timings.rest);
+
+        // 7. Pressure-gradient correction at r*.
+        let grad = operators::gradient(nb, &r, &p.p, Some(&p.kind));
+        lap(&mut self.timings.operators);
+        let c = dt / rho;
+        p.vel
+            .par_iter_mut()
+            .zip(p.pos.par_iter_mut())
+            .zip(p.kind.par_iter())
+            .zip(grad.par_iter())
+            .for_each(|(((u, x), k), gp)| {
+                if *k == Kind::Fluid {
+                    let du = -c * *gp;
+                    *u += du;
+                    *x += dt * du;
+                }
+            });
+        // 8. Collisions.
+        self.collision.apply(p, &self.nb, dt);
+        lap(&mut self.timings.rest);
+        self.steps += 1;
+        self.ppe_iterations_total += st.iterations as u64;
+        Ok(StepStats {
+            ppe_iterations: st.iterations,
+            ppe_residual: st.residual,
+            ppe_converged: st.converged,
+            ppe_unknowns: sys.particle_of.len(),
+            n_surface: p.surface.iter().filter(|s| **s).count(),
+            pinned: sys.pinned,
+        })
+    }
+}

@@ -1,0 +1,172 @@
+//! Case-level validation at coarse resolution: still water and dam break.
+//! Each test prints the numbers it measures; README.md quotes them.
+
+use mps::case::{Case, Overrides};
+use mps::particles::Kind;
+use mps::simulation::Simulation;
+
+/// Reads a reference CSV (comment lines start with '#', then a header) as (x, y) pairs.
+fn reference(name: &str) -> Vec<(f64, f64)> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/reference")
+        .join(name);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let mut it = l.split(',').map(|v| v.trim().parse::<f64>().unwrap());
+            (it.next().unwrap(), it.next().unwrap())
+        })
+        .collect()
+}
+
+fn preset(name: &str, o: Overrides) -> Case {
+    let mut c = Case::load(name).unwrap();
+    c.apply(&o).unwrap();
+    c.output.frames = false;
+    c
+}
+
+/// Mean pressure of the floor's wall particles with 0.25 < x < 0.75 m.
+fn floor_pressure(sim: &Simulation) -> f64 {
+    let p = &sim.particles;
+    let v: Vec<f64> = (0..p.len())
+        .filter(|&i| p.kind[i] == Kind::Wall && p.pos[i].y < 0.0 && (p.pos[i].x - 0.5).abs() < 0.25)
+        .map(|i| p.p[i])
+        .collect();
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Still water 1 m deep at l0 = 0.02 m (50 particles deep), dt = 0.001 s (the paper's
+/// g·dt²/l0), 1 s of simulated time.
+#[test]
+fn still_water_stays_hydrostatic() {
+    let case = preset(
+        "hydrostatic",
+        Overrides {
+            l0: Some(0.02),
+            dt: Some(0.001),
+            end_time: Some(1.0),
+        },
+    );
+    let (rho, g, h, l0) = (case.physics.density, case.physics.gravity, 1.0, 0.02);
+    let mut sim = Simulation::new(case);
+    let y_top = h - 0.5 * l0;
+    let steps = 1000;
+    let mut bottom = Vec::new();
+    for k in 0..steps {
+        sim.step().unwrap();
+        if k >= steps - 100 {
+            bottom.push(floor_pressure(&sim));
+        }
+    }
+    let p = &sim.particles;
+    // Bottom pressure: mean over the floor's wall particles in the middle half of the tank,
+    // averaged over the last 0.1 s (MPS pressure fluctuates from step to step); exact value
+    // ρ g (H + l0/2) at the wall layer, half a spacing below the floor.
+    let p_bottom = bottom.iter().sum::<f64>() / bottom.len() as f64;
+    let exact_bottom = rho * g * (h + 0.5 * l0);
+    let e_bottom = (p_bottom - exact_bottom).abs() / exact_bottom;
+    // RMS of p − ρ g (H − y) over fluid particles.
+    let (mut s2, mut n) = (0.0, 0);
+    let mut escaped = 0;
+    let mut dy_max: f64 = 0.0;
+    for i in 0..p.len() {
+        if p.kind[i] != Kind::Fluid {
+            continue;
+        }
+        let y = p.pos[i].y;
+        let d = p.p[i] - rho * g * (h - y);
+        s2 += d * d;
+        n += 1;
+        if p.pos[i].x < 0.0 || p.pos[i].x > 1.0 || y < 0.0 {
+            escaped += 1;
+        }
+        if p.surface[i] && y > 0.5 * h {
+            dy_max = dy_max.max((y - y_top).abs());
+        }
+    }
+    let rms = (s2 / n as f64).sqrt() / (rho * g * h);
+    println!(
+        "still water at 1 s: bottom pressure {:.0} Pa vs {:.0} ({:.2}%), RMS error {:.2}% of rho g H, max surface |dy| {:.4} m ({:.2} l0), escaped {}",
+        p_bottom,
+        exact_bottom,
+        100.0 * e_bottom,
+        100.0 * rms,
+        dy_max,
+        dy_max / l0,
+        escaped
+    );
+    assert!(e_bottom < 0.03, "bottom pressure error {e_bottom}");
+    assert!(rms < 0.05, "RMS pressure error {rms}");
+    assert_eq!(escaped, 0, "fluid particles outside the tank");
+    assert!(dy_max < l0, "free surface moved {dy_max} m");
+}
+
+/// Linear interpolation of a time series at `t`.
+fn interp(ts: &[(f64, f64)], t: f64) -> f64 {
+    let k = ts.partition_point(|p| p.0 < t).clamp(1, ts.len() - 1);
+    let (a, b) = (ts[k - 1], ts[k]);
+    a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0)
+}
+
+/// Dam break, column a = 0.146 m at l0 = a/20, front Z(T) against Martin & Moyce (1952) and
+/// Koshizuka & Oka (1996) over T = 1..3.
+#[test]
+fn dam_break_front_follows_experiment() {
+    let a = 0.146;
+    let case = preset(
+        "dambreak",
+        Overrides {
+            l0: Some(a / 20.0),
+            dt: Some(0.0005),
+            end_time: Some(0.3),
+        },
+    );
+    let g = case.physics.gravity;
+    let mut sim = Simulation::new(case);
+    let mut front = Vec::new();
+    let cols = sim.columns();
+    let kf = cols.iter().position(|c| c == "front_x").unwrap();
+    let mut crossed = 0;
+    let mut bounds = Vec::new();
+    while sim.t < 0.3 - 1e-9 {
+        sim.step().unwrap();
+        let row = sim.row();
+        front.push((sim.t * (2.0 * g / a).sqrt(), row[kf] / a));
+        crossed = crossed.max(row[cols.iter().position(|c| c == "n_escaped").unwrap()] as usize);
+    }
+    for (name, file) in [
+        ("Martin & Moyce", "martin_moyce_1952_front.csv"),
+        ("Koshizuka & Oka", "koshizuka_oka_1996_front.csv"),
+    ] {
+        let r: Vec<_> = reference(file)
+            .into_iter()
+            .filter(|p| p.0 >= 1.0 && p.0 <= 3.0)
+            .collect();
+        let errs: Vec<f64> = r.iter().map(|&(t, z)| interp(&front, t) - z).collect();
+        let mean = errs.iter().map(|e| e.abs()).sum::<f64>() / errs.len() as f64;
+        let max = errs.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+        println!(
+            "dam break vs {name}: front error over T = 1..3: mean |dZ| {mean:.3}, max |dZ| {max:.3} ({} points)",
+            errs.len()
+        );
+        bounds.push((name, mean, max));
+    }
+    // Against the experiment: mean |dZ| < 0.3 and max < 0.4 (about 10% of the run-out).
+    let (_, mean, max) = bounds[0];
+    assert!(
+        mean < 0.3 && max < 0.4,
+        "Martin & Moyce: mean {mean}, max {max}"
+    );
+    // Against the original MPS computation, which itself falls up to 0.3 behind the experiment
+    // for T > 2: mean |dZ| < 0.35 and max < 0.6.
+    let (_, mean, max) = bounds[1];
+    assert!(
+        mean < 0.35 && max < 0.6,
+        "Koshizuka & Oka: mean {mean}, max {max}"
+    );
+    assert_eq!(crossed, 0, "fluid particles crossed a wall");
+}
