@@ -24,10 +24,26 @@ pub const PRESETS: &[Preset] = &[
         name: "dambreak",
         toml: include_str!("../cases/dambreak.toml"),
     },
+    Preset {
+        name: "wedge-tilt0",
+        toml: include_str!("../cases/wedge-tilt0.toml"),
+    },
+    Preset {
+        name: "wedge-tilt10",
+        toml: include_str!("../cases/wedge-tilt10.toml"),
+    },
+    Preset {
+        name: "wedge-tilt20",
+        toml: include_str!("../cases/wedge-tilt20.toml"),
+    },
+    Preset {
+        name: "wedge-constant-velocity",
+        toml: include_str!("../cases/wedge-constant-velocity.toml"),
+    },
 ];
 
 /// The preset run by `mps run` without a case.
-pub const DEFAULT_PRESET: &str = "dambreak";
+pub const DEFAULT_PRESET: &str = "wedge-tilt0";
 
 /// A complete case.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -65,6 +81,85 @@ pub struct Case {
     /// What is written.
     #[serde(default)]
     pub output: OutputSpec,
+    /// A rigid body (the wedge), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body: Option<BodySpec>,
+}
+
+/// `[body]`: a rigid wedge dropped onto or driven into the water.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// `shape`: "wedge".
+    pub shape: String,
+    /// `deadrise`: dead-rise angle β (degrees), in (0, 90).
+    pub deadrise: Real,
+    /// `breadth`: breadth B at the chines (m).
+    pub breadth: Real,
+    /// `tilt`: tilt θ (degrees), a rotation about the keel making the left side flatter
+    /// (left side β − θ, right side β + θ); default 0.
+    #[serde(default)]
+    pub tilt: Real,
+    /// `mass`: mass per unit width (kg/m).
+    pub mass: Real,
+    /// `inertia`: moment of inertia about the centre of gravity (kg·m²/m); default: that of a
+    /// uniform section of the given mass.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<Real>,
+    /// `x`: horizontal position of the keel (m).
+    pub x: Real,
+    /// `drop_height`: height of the keel above the calm surface at release (m).
+    pub drop_height: Real,
+    /// `start`: "rest" (released at rest at `drop_height`) or "contact" (keel `gap`·l0 above the
+    /// surface with the free-fall velocity for the remaining height); default "rest".
+    #[serde(default = "default_start")]
+    pub start: String,
+    /// `gap`: keel clearance for `start = "contact"`, in l0; default 1.
+    #[serde(default = "default_gap")]
+    pub gap: Real,
+    /// `motion`: "free" or "prescribed"; default "free".
+    #[serde(default = "default_motion")]
+    pub motion: String,
+    /// `dofs`: free degrees of freedom, from "x", "y", "rotation"; default ["y"].
+    #[serde(default = "default_dofs")]
+    pub dofs: Vec<String>,
+    /// `velocity = [vx, vy]`: constant prescribed velocity (m/s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[Real; 2]>,
+    /// `velocity_table = [[t, vx, vy], ...]`: prescribed velocity, interpolated in t.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub velocity_table: Vec<[Real; 3]>,
+    /// `[[body.sensor]]`: pressure sensors on the sides.
+    #[serde(default)]
+    pub sensor: Vec<SensorSpec>,
+}
+
+fn default_start() -> String {
+    "rest".into()
+}
+fn default_gap() -> Real {
+    1.0
+}
+fn default_motion() -> String {
+    "free".into()
+}
+fn default_dofs() -> Vec<String> {
+    vec!["y".into()]
+}
+
+/// `[[body.sensor]]`: a pressure sensor on a side of the wedge.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// `name`: column suffix (letters, digits, `_`).
+    pub name: String,
+    /// `side`: "left" or "right".
+    pub side: String,
+    /// `distance`: distance along the side from the keel (m).
+    pub distance: Real,
+    /// `radius`: averaging radius in l0; default 1.5.
+    #[serde(default = "default_probe_radius")]
+    pub radius: Real,
 }
 
 /// `[physics]`: physical constants (SI units).
@@ -507,6 +602,9 @@ impl Case {
                 co.restitution
             ));
         }
+        if let Some(b) = &self.body {
+            self.check_body(b)?;
+        }
         for (k, pr) in self.output.probe.iter().enumerate() {
             if pr.name.is_empty()
                 || !pr
@@ -523,6 +621,136 @@ impl Case {
             if !(pr.x.is_finite() && pr.y.is_finite()) {
                 return Err(format!("output.probe[{k}]: x and y must be finite numbers"));
             }
+        }
+        Ok(())
+    }
+}
+
+impl Case {
+    /// The calm-surface level: the top of the highest fluid block (m).
+    pub fn surface_level(&self) -> Real {
+        self.fluid.iter().map(|b| b.y[1]).fold(0.0, Real::max)
+    }
+
+    fn check_body(&self, b: &BodySpec) -> Result<(), String> {
+        fn positive(key: &str, v: Real) -> Result<(), String> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{key} must be a positive number (got {v})"))
+            }
+        }
+        if b.shape != "wedge" {
+            return Err(format!("body.shape must be \"wedge\" (got '{}')", b.shape));
+        }
+        if !(b.deadrise.is_finite() && b.deadrise > 0.0 && b.deadrise < 90.0) {
+            return Err(format!(
+                "body.deadrise must be in (0, 90) degrees (got {})",
+                b.deadrise
+            ));
+        }
+        if !(b.tilt.is_finite() && b.tilt.abs() < b.deadrise) {
+            return Err(format!(
+                "body.tilt must be smaller than body.deadrise in magnitude (got {})",
+                b.tilt
+            ));
+        }
+        positive("body.breadth", b.breadth)?;
+        positive("body.mass", b.mass)?;
+        if let Some(i) = b.inertia {
+            positive("body.inertia", i)?;
+        }
+        if !b.drop_height.is_finite() || b.drop_height < 0.0 {
+            return Err(format!(
+                "body.drop_height must be zero or positive (got {})",
+                b.drop_height
+            ));
+        }
+        if !["rest", "contact"].contains(&b.start.as_str()) {
+            return Err(format!(
+                "body.start must be \"rest\" or \"contact\" (got '{}')",
+                b.start
+            ));
+        }
+        if !(b.gap.is_finite() && b.gap >= 0.0)
+            || b.gap * self.particles.l0 > b.drop_height.max(self.particles.l0)
+        {
+            return Err(format!(
+                "body.gap must be between 0 and drop_height/l0 (got {})",
+                b.gap
+            ));
+        }
+        match b.motion.as_str() {
+            "free" => {
+                if b.dofs.is_empty() {
+                    return Err(
+                        "body.dofs must list at least one of \"x\", \"y\", \"rotation\"".into(),
+                    );
+                }
+                for d in &b.dofs {
+                    if !["x", "y", "rotation"].contains(&d.as_str()) {
+                        return Err(format!(
+                            "body.dofs: unknown degree of freedom '{d}' (use x, y, rotation)"
+                        ));
+                    }
+                }
+            }
+            "prescribed" => {
+                if b.velocity.is_none() == b.velocity_table.is_empty() {
+                    return Err("body.motion = \"prescribed\" needs exactly one of body.velocity and body.velocity_table".into());
+                }
+                for w in b.velocity_table.windows(2) {
+                    if !(w[1][0] > w[0][0]) {
+                        return Err("body.velocity_table: times must increase".into());
+                    }
+                }
+            }
+            m => {
+                return Err(format!(
+                    "body.motion must be \"free\" or \"prescribed\" (got '{m}')"
+                ));
+            }
+        }
+        let half = 0.5 * b.breadth;
+        if !b.x.is_finite() || b.x - half < 0.0 || b.x + half > self.tank.width {
+            return Err(format!(
+                "body.x = {} puts the wedge outside the tank (0..{} m)",
+                b.x, self.tank.width
+            ));
+        }
+        let top = self.surface_level() + b.drop_height + b.breadth;
+        if top > self.tank.height {
+            return Err(format!(
+                "the wedge reaches y = {top:.3} m at release, above the tank walls (tank.height = {})",
+                self.tank.height
+            ));
+        }
+        let side_len = half / b.deadrise.to_radians().cos();
+        for (k, s) in b.sensor.iter().enumerate() {
+            if s.name.is_empty()
+                || !s
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_')
+            {
+                return Err(format!(
+                    "body.sensor[{k}].name must be letters, digits or _ (got '{}')",
+                    s.name
+                ));
+            }
+            if !["left", "right"].contains(&s.side.as_str()) {
+                return Err(format!(
+                    "body.sensor[{k}].side must be \"left\" or \"right\" (got '{}')",
+                    s.side
+                ));
+            }
+            if !(s.distance.is_finite() && s.distance >= 0.0 && s.distance <= side_len) {
+                return Err(format!(
+                    "body.sensor[{k}].distance = {} is off the body (sides are {side_len:.4} m long)",
+                    s.distance
+                ));
+            }
+            positive(&format!("body.sensor[{k}].radius"), s.radius)?;
         }
         Ok(())
     }
@@ -545,7 +773,7 @@ mod tests {
 
     #[test]
     fn refusals_name_the_key() {
-        let base = PRESETS[1].toml;
+        let base = PRESETS.iter().find(|p| p.name == "dambreak").unwrap().toml;
         let cases = [
             ("l0 = 0.002", "l0 = -0.01", "particles.l0"),
             ("gamma = 0.01", "gamma = 1.5", "pressure.gamma"),

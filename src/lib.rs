@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod body;
 pub mod boundary;
 pub mod case;
 pub mod collision;

@@ -39,6 +39,8 @@ pub struct Particles {
     pub body: Vec<u32>,
     /// Stable identity (creation order).
     pub id: Vec<u32>,
+    /// Position in the body frame, for body particles (zero otherwise).
+    pub local: Vec<Vector>,
 }
 
 impl Particles {
@@ -62,6 +64,7 @@ impl Particles {
         self.kind.push(kind);
         self.surface.push(false);
         self.body.push(body);
+        self.local.push(Vector::ZERO);
     }
 
     /// Number of particles of a kind.
@@ -83,5 +86,6 @@ impl Particles {
         apply(&mut self.surface, perm);
         apply(&mut self.body, perm);
         apply(&mut self.id, perm);
+        apply(&mut self.local, perm);
     }
 }

@@ -1,5 +1,6 @@
 //! A run: particles built from the case, the time loop, diagnostics and outputs.
 
+use crate::body::{self, Bodies};
 use crate::boundary;
 use crate::case::Case;
 use crate::math::{Real, Vector};
@@ -22,6 +23,14 @@ pub struct Simulation {
     pub t: Real,
     /// Statistics of the last step.
     pub last: StepStats,
+    /// Rigid bodies.
+    pub bodies: Bodies,
+    /// Entry time: the keel crossing the calm surface, interpolated (s).
+    pub t_entry: Option<Real>,
+    /// Keel velocity at entry (m/s, downward positive).
+    pub v_entry: Option<Real>,
+    /// Per sensor: peak pressure (Pa) and its time (s).
+    pub sensor_peaks: Vec<(Real, Real)>,
     /// Pressure solves that did not reach the tolerance, in all.
     pub ppe_failures: usize,
     failures_in_row: usize,
@@ -61,6 +70,26 @@ pub struct Summary {
     pub frames: usize,
     /// Operator constants.
     pub reference: crate::kernel::Reference,
+    /// Entry time of the body's keel through the calm surface (s), if it entered.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t_entry: Option<Real>,
+    /// Keel velocity at entry (m/s, downward positive).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub v_entry: Option<Real>,
+    /// Per sensor: peak pressure and its time after entry.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensors: Vec<SensorPeak>,
+}
+
+/// The peak of one sensor.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SensorPeak {
+    /// Sensor name.
+    pub name: String,
+    /// Peak pressure (Pa).
+    pub peak_pressure: Real,
+    /// Time of the peak after entry (s); from the start when there was no entry.
+    pub time_after_entry: Real,
 }
 
 /// Particle counts.
@@ -99,10 +128,27 @@ impl Simulation {
         let l0 = case.particles.l0;
         let rmax = l0 * case.particles.re.max(case.particles.re_laplacian);
         let mut particles = Particles::default();
+        let wedge = body::wedge_from_case(&case);
+        let outline = wedge.as_ref().map(|w| w.world_outline());
+        let blocked = |q: Vector| match &outline {
+            Some(o) => body::inside(o, q) || body::distance_to_outline(o, q) < 0.75 * l0,
+            None => false,
+        };
         for b in &case.fluid {
-            boundary::add_block(&mut particles, l0, b.x, b.y, |_| false);
+            boundary::add_block(&mut particles, l0, b.x, b.y, blocked);
         }
         boundary::add_tank(&mut particles, l0, rmax, case.tank.width, case.tank.height);
+        let mut bodies = Bodies {
+            list: Vec::new(),
+            gravity: Vector::new(0.0, -case.physics.gravity),
+            rho: case.physics.density,
+            t: 0.0,
+        };
+        if let Some(w) = wedge {
+            w.add_particles(&mut particles, 0, l0, boundary::dummy_layers(l0, rmax));
+            bodies.list.push(w);
+        }
+        let nsensors = bodies.list.iter().map(|b| b.sensors.len()).sum();
         let stepper = Stepper::new(&case);
         Simulation {
             case,
@@ -110,6 +156,10 @@ impl Simulation {
             stepper,
             t: 0.0,
             last: StepStats::default(),
+            bodies,
+            t_entry: None,
+            v_entry: None,
+            sensor_peaks: vec![(0.0, 0.0); nsensors],
             ppe_failures: 0,
             failures_in_row: 0,
         }
@@ -129,9 +179,18 @@ impl Simulation {
     /// Advances one step and checks the result.
     pub fn step(&mut self) -> Result<(), String> {
         let dt = self.case.time.dt;
-        let st = self.stepper.step(&mut self.particles, dt, |_, _| {})?;
+        let keel_before = self.bodies.list.first().map(|b| (b.keel_world().y, b.v.y));
+        self.bodies.t = self.t;
+        let st = self
+            .stepper
+            .step(&mut self.particles, dt, &mut self.bodies)?;
         self.t += dt;
         self.last = st;
+        if !self.bodies.list.is_empty() {
+            // The body pose is X^{n+1}, its velocity V^{n+1}: put its particles there.
+            body::place_particles(&self.bodies.list, &mut self.particles);
+            self.record_body(keel_before, dt);
+        }
         if st.ppe_converged {
             self.failures_in_row = 0;
         } else {
@@ -145,6 +204,28 @@ impl Simulation {
             }
         }
         self.check_health()
+    }
+
+    /// Entry detection and sensor peaks after a step.
+    fn record_body(&mut self, before: Option<(Real, Real)>, dt: Real) {
+        let level = self.case.surface_level();
+        let b = &self.bodies.list[0];
+        let (y1, v1) = (b.keel_world().y, b.v.y);
+        if let (None, Some((y0, v0))) = (self.t_entry, before) {
+            if y0 > level && y1 <= level {
+                let s = (y0 - level) / (y0 - y1);
+                self.t_entry = Some(self.t - dt + s * dt);
+                self.v_entry = Some(-(v0 + s * (v1 - v0)));
+            }
+        }
+        let mut k = 0;
+        for s in &b.sensors {
+            let p = b.sensor_pressure(s, &self.particles, 0);
+            if p > self.sensor_peaks[k].0 {
+                self.sensor_peaks[k] = (p, self.t);
+            }
+            k += 1;
+        }
     }
 
     /// Stops on non-finite values or particles far outside the tank.
@@ -194,6 +275,25 @@ impl Simulation {
         if self.case.output.front {
             c.push("front_x".into());
         }
+        if !self.bodies.list.is_empty() {
+            for n in [
+                "body_x",
+                "body_y",
+                "body_rotation",
+                "body_vx",
+                "body_vy",
+                "body_omega",
+                "force_x",
+                "force_y",
+                "moment",
+                "keel_y",
+            ] {
+                c.push(n.into());
+            }
+            for s in &self.bodies.list[0].sensors {
+                c.push(format!("p_{}", s.name));
+            }
+        }
         for pr in &self.case.output.probe {
             c.push(format!("p_{}", pr.name));
         }
@@ -235,6 +335,23 @@ impl Simulation {
         ];
         if self.case.output.front {
             r.push(front + 0.5 * l0);
+        }
+        if let Some(b) = self.bodies.list.first() {
+            r.extend_from_slice(&[
+                b.x.x,
+                b.x.y,
+                b.theta,
+                b.v.x,
+                b.v.y,
+                b.omega,
+                b.force.x,
+                b.force.y,
+                b.moment,
+                b.keel_world().y,
+            ]);
+            for s in &b.sensors {
+                r.push(b.sensor_pressure(s, p, 0));
+            }
         }
         for pr in &self.case.output.probe {
             r.push(self.probe_pressure(Vector::new(pr.x, pr.y), pr.radius * l0));
@@ -333,6 +450,20 @@ impl Simulation {
             ppe_failures: self.ppe_failures,
             frames,
             reference: self.stepper.reference,
+            t_entry: self.t_entry,
+            v_entry: self.v_entry,
+            sensors: self
+                .bodies
+                .list
+                .iter()
+                .flat_map(|b| b.sensors.iter())
+                .zip(&self.sensor_peaks)
+                .map(|(s, &(p, t))| SensorPeak {
+                    name: s.name.clone(),
+                    peak_pressure: p,
+                    time_after_entry: t - self.t_entry.unwrap_or(0.0),
+                })
+                .collect(),
         }
     }
 }

@@ -76,6 +76,22 @@ pub struct StepStats {
     pub pinned: usize,
 }
 
+/// How rigid bodies take part in a step.
+pub trait Coupling {
+    /// Moves the body particles rigidly by one step (the explicit part).
+    fn move_bodies(&mut self, p: &mut Particles, dt: Real);
+    /// Receives the pressure at r* (after step 6), to compute forces and update velocities.
+    fn pressure_solved(&mut self, p: &Particles, nb: &Neighbors, r: &Reference, dt: Real);
+}
+
+/// No bodies.
+pub struct NoBodies;
+
+impl Coupling for NoBodies {
+    fn move_bodies(&mut self, _: &mut Particles, _: Real) {}
+    fn pressure_solved(&mut self, _: &Particles, _: &Neighbors, _: &Reference, _: Real) {}
+}
+
 /// The state advanced by [`Stepper::step`], apart from the particles themselves.
 pub struct Stepper {
     /// Operator constants.
@@ -153,13 +169,13 @@ impl Stepper {
         }
     }
 
-    /// Advances the particles by one step of length `dt`. Rigid-body particles are moved by
-    /// `move_bodies(particles, dt)` between the explicit part and the pressure (step 2).
+    /// Advances the particles by one step of length `dt`. Rigid bodies are driven through
+    /// `bodies`: moved in the explicit part (step 2), given the pressure after the solve.
     pub fn step(
         &mut self,
         p: &mut Particles,
         dt: Real,
-        mut move_bodies: impl FnMut(&mut Particles, Real),
+        bodies: &mut dyn Coupling,
     ) -> Result<StepStats, String> {
         let r = self.reference;
         let mut clock = Instant::now();
@@ -193,7 +209,7 @@ impl Stepper {
                     *x += dt * *u;
                 }
             });
-        move_bodies(p, dt);
+        bodies.move_bodies(p, dt);
         lap(&mut self.timings.rest);
 
         // 3. Neighbours at r*.
@@ -249,6 +265,8 @@ impl Stepper {
             return Err("the pressure solve produced a non-finite pressure".into());
         }
         lap(&mut self.timings.rest);
+
+        bodies.pressure_solved(p, nb, &r, dt);
 
         // 7. Pressure-gradient correction at r*.
         let grad = operators::gradient(nb, &r, &p.p, Some(&p.kind));

@@ -423,9 +423,7 @@ fn coarsen(a: &Csr, l: usize, opts: &AmgOptions, knobs: &Knobs) -> LevelSetup {
     } else {
         smooth_prolongator(a, &t, knobs.rho_prolongator)
     };
-    let (r, ap) = rayon::join(|| p.transpose(), || spgemm(a, &p));
-    let ac = spgemm(&r, &ap);
-    drop(ap);
+    let (r, ac) = galerkin(a, &p);
     setup.next = Some((Transfer { p, r }, ac));
     setup
 }
@@ -463,44 +461,101 @@ fn diagonal_and_gershgorin(a: &Csr) -> (Vec<f64>, f64) {
 /// `|a_ij| ≥ θ √|a_ii| √|a_jj|`. The strength graph is returned as the *filtered matrix*
 /// `A_F`: the strong off-diagonal entries of `A`, with the weak ones lumped onto the diagonal,
 /// `a^F_ii = a_ii + Σ_{j weak} a_ij` (so `A_F 1 = A 1`). The off-diagonal pattern of `A_F` is
-/// the strength graph.
+/// the strength graph. Two parallel passes: count the strong entries of each row, then fill.
 fn strength(a: &Csr, diag: &[f64], theta: f64) -> Csr {
+    let n = a.nrows;
     let sqrt_diag: Vec<f64> = diag.iter().map(|d| d.abs().sqrt()).collect();
-    build_rows(
-        a.nrows,
-        a.ncols,
-        || (),
-        |_, i, idx, val| {
-            let (cols, vals) = a.row(i);
-            let start = idx.len();
-            let threshold = theta * sqrt_diag[i];
-            let mut lumped = 0.0;
-            let mut diag_pos = usize::MAX;
-            idx.reserve(cols.len());
-            val.reserve(cols.len());
-            for (&j, &v) in cols.iter().zip(vals) {
-                let ju = j as usize;
-                if ju == i {
-                    diag_pos = idx.len();
-                    idx.push(j);
-                    val.push(v);
-                } else if v.abs() >= threshold * sqrt_diag[ju] {
-                    idx.push(j);
-                    val.push(v);
-                } else {
-                    lumped += v;
-                }
+    let strong =
+        |i: usize, j: usize, v: f64| j != i && v.abs() >= theta * sqrt_diag[i] * sqrt_diag[j];
+    let mut counts = vec![0usize; n];
+    counts
+        .par_chunks_mut(ROW_CHUNK)
+        .enumerate()
+        .for_each(|(c, chunk)| {
+            for (k, count) in chunk.iter_mut().enumerate() {
+                let i = c * ROW_CHUNK + k;
+                let (cols, vals) = a.row(i);
+                *count = 1 + cols
+                    .iter()
+                    .zip(vals)
+                    .map(|(&j, &v)| strong(i, j as usize, v) as usize)
+                    .sum::<usize>();
             }
-            if diag_pos == usize::MAX {
-                // No stored diagonal: insert one for the lumped weak entries.
-                let pos = start + idx[start..].partition_point(|&j| (j as usize) < i);
-                idx.insert(pos, i as u32);
-                val.insert(pos, lumped);
+        });
+    fill_rows(n, a.ncols, &counts, |i, idx, val| {
+        let (cols, vals) = a.row(i);
+        let mut lumped = 0.0;
+        let mut diag_pos = usize::MAX;
+        let mut len = 0;
+        for (&j, &v) in cols.iter().zip(vals) {
+            let ju = j as usize;
+            if ju == i {
+                diag_pos = len;
+                idx[len] = j;
+                val[len] = v;
+                len += 1;
+            } else if strong(i, ju, v) {
+                idx[len] = j;
+                val[len] = v;
+                len += 1;
             } else {
-                val[diag_pos] += lumped;
+                lumped += v;
             }
-        },
-    )
+        }
+        if diag_pos == usize::MAX {
+            // No stored diagonal: insert one holding the lumped weak entries.
+            let pos = idx[..len].partition_point(|&j| (j as usize) < i);
+            idx.copy_within(pos..len, pos + 1);
+            val.copy_within(pos..len, pos + 1);
+            idx[pos] = i as u32;
+            val[pos] = lumped;
+        } else {
+            val[diag_pos] += lumped;
+        }
+    })
+}
+
+/// Builds a CSR matrix with the given row lengths, filling the rows in parallel:
+/// `fill(i, idx, val)` writes row `i` (sorted columns) into slices of exactly that length.
+fn fill_rows<F>(nrows: usize, ncols: usize, lengths: &[usize], fill: F) -> Csr
+where
+    F: Fn(usize, &mut [u32], &mut [f64]) + Sync,
+{
+    let mut indptr = Vec::with_capacity(nrows + 1);
+    indptr.push(0);
+    let mut total = 0;
+    for &l in lengths {
+        total += l;
+        indptr.push(total);
+    }
+    let mut indices = vec![0u32; total];
+    let mut values = vec![0.0; total];
+    // Disjoint output slices, one per chunk of rows.
+    let mut pieces = Vec::with_capacity(nrows.div_ceil(ROW_CHUNK));
+    let (mut irest, mut vrest) = (&mut indices[..], &mut values[..]);
+    for lo in (0..nrows).step_by(ROW_CHUNK) {
+        let hi = (lo + ROW_CHUNK).min(nrows);
+        let len = indptr[hi] - indptr[lo];
+        let (ih, it) = std::mem::take(&mut irest).split_at_mut(len);
+        let (vh, vt) = std::mem::take(&mut vrest).split_at_mut(len);
+        pieces.push((lo, hi, ih, vh));
+        irest = it;
+        vrest = vt;
+    }
+    pieces.into_par_iter().for_each(|(lo, hi, is, vs)| {
+        let base = indptr[lo];
+        for i in lo..hi {
+            let (a, b) = (indptr[i] - base, indptr[i + 1] - base);
+            fill(i, &mut is[a..b], &mut vs[a..b]);
+        }
+    });
+    Csr {
+        nrows,
+        ncols,
+        indptr,
+        indices,
+        values,
+    }
 }
 
 /// Greedy aggregation on the strength graph (the off-diagonal pattern of `af`), three passes
@@ -690,10 +745,12 @@ fn spgemm(a: &Csr, b: &Csr) -> Csr {
     )
 }
 
-/// Galerkin coarse operator `A_c = Pᵀ A P = R (A P)` with `R = Pᵀ`.
-#[cfg(test)]
-fn galerkin(a: &Csr, p: &Csr, r: &Csr) -> Csr {
-    spgemm(r, &spgemm(a, p))
+/// Galerkin coarse operator `A_c = Pᵀ A P = R (A P)` with `R = Pᵀ`; returns `(R, A_c)`.
+/// The transpose runs alongside the first product.
+fn galerkin(a: &Csr, p: &Csr) -> (Csr, Csr) {
+    let (r, ap) = rayon::join(|| p.transpose(), || spgemm(a, p));
+    let ac = spgemm(&r, &ap);
+    (r, ac)
 }
 
 /// Builds a CSR matrix whose rows are produced independently by `fill(state, i, idx, val)`
@@ -931,7 +988,9 @@ fn jacobi(
 /// x ← x + d
 /// ```
 /// The error is multiplied by the scaled Chebyshev polynomial `T_k((θ−λ)/δ)/T_k(θ/δ)` of
-/// `λ = D⁻¹A`. With `zero` the incoming `x` is taken as zero. `r`, `d` are scratch.
+/// `λ = D⁻¹A`. The vector updates are fused into the matrix passes, so degree k costs k passes
+/// over `A` (k − 1 from a zero `x`). With `zero` the incoming `x` is taken as zero. `r`, `d`
+/// are scratch.
 #[allow(clippy::too_many_arguments)]
 fn chebyshev(
     a: &Csr,
@@ -949,45 +1008,62 @@ fn chebyshev(
     let delta = 0.5 * (hi - lo);
     let sigma = theta / delta;
     let mut rho0 = 1.0 / sigma;
-    if zero {
-        for_rows(r, |i| inv_diag[i] * b[i]);
-    } else {
-        for_rows(r, |i| inv_diag[i] * (b[i] - a.row_dot(i, x)));
+    {
+        let x: &[f64] = x;
+        r.par_chunks_mut(ROW_CHUNK)
+            .zip(d.par_chunks_mut(ROW_CHUNK))
+            .enumerate()
+            .for_each(|(c, (rs, ds))| {
+                let base = c * ROW_CHUNK;
+                for (k, (ri, di)) in rs.iter_mut().zip(ds.iter_mut()).enumerate() {
+                    let i = base + k;
+                    let res = if zero { b[i] } else { b[i] - a.row_dot(i, x) };
+                    *ri = inv_diag[i] * res;
+                    *di = *ri / theta;
+                }
+            });
     }
-    d.par_iter_mut()
-        .zip(r.par_iter())
-        .for_each(|(di, ri)| *di = ri / theta);
+    let degree = degree.max(1);
+    if degree == 1 {
+        x.par_iter_mut().zip(d.par_iter()).for_each(|(xi, di)| {
+            *xi = if zero { *di } else { *xi + di };
+        });
+        return;
+    }
     let mut x_is_zero = zero;
-    for _ in 1..degree.max(1) {
+    for step in 1..degree {
+        let last = step + 1 == degree;
+        let rho1 = 1.0 / (2.0 * sigma - rho0);
+        let (c1, c2) = (rho1 * rho0, 2.0 * rho1 / delta);
         {
             let d: &[f64] = d;
-            r.par_chunks_mut(ROW_CHUNK)
+            x.par_chunks_mut(ROW_CHUNK)
+                .zip(r.par_chunks_mut(ROW_CHUNK))
                 .enumerate()
-                .for_each(|(c, chunk)| {
+                .for_each(|(c, (xs, rs))| {
                     let base = c * ROW_CHUNK;
-                    for (k, ri) in chunk.iter_mut().enumerate() {
+                    for (k, (xi, ri)) in xs.iter_mut().zip(rs.iter_mut()).enumerate() {
                         let i = base + k;
-                        *ri -= inv_diag[i] * a.row_dot(i, d);
+                        let r_new = *ri - inv_diag[i] * a.row_dot(i, d);
+                        let x_old = if x_is_zero { 0.0 } else { *xi };
+                        if last {
+                            // x + d + d_new with d_new = c1 d + c2 r_new.
+                            *xi = x_old + ((1.0 + c1) * d[i] + c2 * r_new);
+                        } else {
+                            *xi = x_old + d[i];
+                            *ri = r_new;
+                        }
                     }
                 });
         }
-        let rho1 = 1.0 / (2.0 * sigma - rho0);
-        let (c1, c2) = (rho1 * rho0, 2.0 * rho1 / delta);
-        x.par_chunks_mut(ROW_CHUNK)
-            .zip(d.par_chunks_mut(ROW_CHUNK))
-            .zip(r.par_chunks(ROW_CHUNK))
-            .for_each(|((xs, ds), rs)| {
-                for ((xi, di), ri) in xs.iter_mut().zip(ds.iter_mut()).zip(rs) {
-                    *xi = if x_is_zero { *di } else { *xi + *di };
-                    *di = c1 * *di + c2 * ri;
-                }
-            });
+        if !last {
+            d.par_iter_mut()
+                .zip(r.par_iter())
+                .for_each(|(di, ri)| *di = c1 * *di + c2 * ri);
+        }
         x_is_zero = false;
         rho0 = rho1;
     }
-    x.par_iter_mut().zip(d.par_iter()).for_each(|(xi, di)| {
-        *xi = if x_is_zero { *di } else { *xi + di };
-    });
 }
 
 /// Dense Cholesky factor `A = L Lᵀ` of a small SPD matrix, `L` stored row-major.
@@ -1361,8 +1437,9 @@ mod tests {
         assert!(relative_residual(&a, &b, &x) < 1e-13);
     }
 
-    /// Setup and CG+AMG timings at 350×350; run with
-    /// `cargo test --release --lib amg_benchmark -- --ignored --nocapture`.
+    /// Setup and CG+AMG timings at 350×350 (2 threads); run with
+    /// `cargo test --release --lib amg_benchmark -- --ignored --nocapture`
+    /// (`AMG_BENCH_N` changes the lattice size, `AMG_BENCH=knobs|coarse` other studies).
     #[test]
     #[ignore]
     fn amg_benchmark() {
@@ -1375,89 +1452,103 @@ mod tests {
                 .ok()
                 .and_then(|s| s.parse().ok())
                 .unwrap_or(350);
+            let study = std::env::var("AMG_BENCH").unwrap_or_default();
             let a = lattice(n);
             let b = lcg_vector(a.nrows, 11);
             eprintln!(
-                "particle lattice {n}x{n}: {} unknowns, {} nnz",
+                "particle lattice {n}x{n}: {} unknowns, {} nnz, {} threads",
                 a.nrows,
-                a.nnz()
+                a.nnz(),
+                rayon::current_num_threads()
             );
-            let configs: Vec<(f64, Smoother, usize, Knobs)> = {
-                let mut v = Vec::new();
-                for theta in [0.0, 0.02, 0.05, 0.08, 0.15] {
-                    for (sm, sw) in [
-                        (Smoother::Jacobi, 1),
-                        (Smoother::Jacobi, 2),
-                        (Smoother::Chebyshev(2), 1),
-                        (Smoother::Chebyshev(2), 2),
-                    ] {
-                        v.push((theta, sm, sw, Knobs::default()));
+            let base = AmgOptions::default();
+            let k0 = Knobs::default();
+            let mut configs: Vec<(AmgOptions, Knobs)> = Vec::new();
+            match study.as_str() {
+                "knobs" => {
+                    for theta in [0.02, 0.08] {
+                        for smoother in [Smoother::Jacobi, Smoother::Chebyshev(2)] {
+                            for filter in [true, false] {
+                                for (rs, rp) in [(0, 0), (10, 0), (0, 10)] {
+                                    let k = Knobs {
+                                        filter,
+                                        rho_smoother: rs,
+                                        rho_prolongator: rp,
+                                        ..k0
+                                    };
+                                    let o = AmgOptions {
+                                        strength_threshold: theta,
+                                        smoother,
+                                        ..base.clone()
+                                    };
+                                    configs.push((o, k));
+                                }
+                            }
+                        }
+                    }
+                    for cheb_lower in [0.1, 0.2, 0.4, 0.5] {
+                        configs.push((base.clone(), Knobs { cheb_lower, ..k0 }));
                     }
                 }
-                v
-            };
-            bench_table(&a, &b, &configs);
-        });
-    }
-
-    /// Variations of the internal setup choices; `cargo test --release --lib amg_knobs --
-    /// --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn amg_knobs() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let a = lattice(350);
-            let b = lcg_vector(a.nrows, 11);
-            let mut configs = Vec::new();
-            for theta in [0.02, 0.05, 0.08] {
-                for (sm, sw) in [(Smoother::Jacobi, 1), (Smoother::Chebyshev(2), 1)] {
-                    for filter in [true, false] {
-                        for (rho_smoother, rho_prolongator) in [(0, 0), (10, 0), (0, 10), (10, 10)]
-                        {
-                            let k = Knobs {
-                                filter,
-                                rho_smoother,
-                                rho_prolongator,
-                                ..Knobs::default()
+                "coarse" => {
+                    for coarse_size in [50, 100, 200, 400, 800] {
+                        for smoother in [Smoother::Jacobi, Smoother::Chebyshev(2)] {
+                            let o = AmgOptions {
+                                coarse_size,
+                                smoother,
+                                ..base.clone()
                             };
-                            configs.push((theta, sm, sw, k));
+                            configs.push((o, k0));
+                        }
+                    }
+                }
+                _ => {
+                    for theta in [0.0, 0.02, 0.05, 0.08, 0.15] {
+                        for (smoother, sweeps) in [
+                            (Smoother::Jacobi, 1),
+                            (Smoother::Jacobi, 2),
+                            (Smoother::Chebyshev(2), 1),
+                            (Smoother::Chebyshev(2), 2),
+                            (Smoother::Chebyshev(3), 1),
+                        ] {
+                            let o = AmgOptions {
+                                strength_threshold: theta,
+                                smoother,
+                                presmooth: sweeps,
+                                postsmooth: sweeps,
+                                ..base.clone()
+                            };
+                            configs.push((o, k0));
                         }
                     }
                 }
             }
-            for cheb_lower in [0.1, 0.2, 0.4, 0.5] {
-                let k = Knobs {
-                    cheb_lower,
-                    ..Knobs::default()
-                };
-                configs.push((0.08, Smoother::Chebyshev(2), 1, k));
-            }
             bench_table(&a, &b, &configs);
         });
     }
 
-    fn bench_table(a: &Csr, b: &[f64], configs: &[(f64, Smoother, usize, Knobs)]) {
+    fn bench_table(a: &Csr, b: &[f64], configs: &[(AmgOptions, Knobs)]) {
         eprintln!(
-            "{:>5} {:>12} {:>2} {:>12} {:>8} {:>6} {:>4} {:>7} {:>7} {:>8}  sizes",
-            "theta", "smoother", "nu", "filt", "setup", "levels", "it", "ms/it", "solve", "total"
+            "{:>5} {:>12} {:>2} {:>5} {:>12} {:>7} {:>3} {:>6} {:>3} {:>6} {:>7} {:>7}  sizes",
+            "theta",
+            "smoother",
+            "nu",
+            "csize",
+            "knobs",
+            "setup",
+            "lev",
+            "oc",
+            "it",
+            "ms/it",
+            "solve",
+            "total"
         );
-        for &(theta, smoother, sweeps, knobs) in configs {
-            let opts = AmgOptions {
-                strength_threshold: theta,
-                smoother,
-                presmooth: sweeps,
-                postsmooth: sweeps,
-                ..AmgOptions::default()
-            };
+        for (opts, knobs) in configs {
             let mut setup = f64::INFINITY;
             let mut amg = None;
             for _ in 0..5 {
                 let t0 = Instant::now();
-                let h = Amg::build(a, &opts, knobs);
+                let h = Amg::build(a, opts, *knobs);
                 setup = setup.min(t0.elapsed().as_secs_f64() * 1e3);
                 amg = Some(h);
             }
@@ -1472,10 +1563,11 @@ mod tests {
                 assert!(relative_residual(a, b, &x) <= 1.01e-8);
             }
             eprintln!(
-                "{:>5.2} {:>12} {:>2} {:>12} {:>8.1} {:>6} {:>4} {:>7.2} {:>7.1} {:>8.1}  {:?} oc={:.3}",
-                theta,
-                format!("{smoother:?}"),
-                sweeps,
+                "{:>5.2} {:>12} {:>2} {:>5} {:>12} {:>7.1} {:>3} {:>6.3} {:>3} {:>6.2} {:>7.1} {:>7.1}  {:?}",
+                opts.strength_threshold,
+                format!("{:?}", opts.smoother),
+                opts.presmooth,
+                opts.coarse_size,
                 format!(
                     "{}/{}/{}/{}",
                     if knobs.filter { "F" } else { "A" },
@@ -1485,12 +1577,12 @@ mod tests {
                 ),
                 setup,
                 amg.levels(),
+                amg.operator_complexity(),
                 iters,
                 solve / iters as f64,
                 solve,
                 setup + solve,
                 amg.level_sizes(),
-                amg.operator_complexity()
             );
         }
     }
@@ -1504,7 +1596,11 @@ mod profile {
     fn t<R>(name: &str, mut f: impl FnMut() -> R) -> R {
         let mut best = f64::INFINITY;
         let mut r = None;
-        for _ in 0..7 {
+        let reps: usize = std::env::var("REPS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(7);
+        for _ in 0..reps {
             let t0 = Instant::now();
             let x = f();
             best = best.min(t0.elapsed().as_secs_f64() * 1e3);
@@ -1514,206 +1610,8 @@ mod profile {
         r.unwrap()
     }
 
-    fn minflt() -> u64 {
-        let s = std::fs::read_to_string("/proc/self/stat").unwrap();
-        let rest = &s[s.rfind(')').unwrap() + 2..];
-        rest.split_whitespace().nth(7).unwrap().parse().unwrap()
-    }
-
-    #[test]
-    #[ignore]
-    fn amg_faults() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let a = super::tests::lattice_pub(350);
-            let mut keep = None;
-            for round in 0..8 {
-                let f0 = minflt();
-                let t0 = Instant::now();
-                let amg = Amg::new(&a, &AmgOptions::default());
-                let dt = t0.elapsed().as_secs_f64() * 1e3;
-                let f1 = minflt();
-                keep = Some(amg);
-                eprintln!(
-                    "round {round}: setup {dt:.2} ms, {} minor faults ({:.1} MB)",
-                    f1 - f0,
-                    (f1 - f0) as f64 * 4096.0 / 1e6
-                );
-            }
-            drop(keep);
-        });
-    }
-
-    #[test]
-    #[ignore]
-    fn amg_strength_variants() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let a = super::tests::lattice_pub(350);
-            let (diag, _) = diagonal_and_gershgorin(&a);
-            t("strength", || strength(&a, &diag, 0.08));
-            let sq: Vec<f64> = diag.iter().map(|d| d.sqrt()).collect();
-            t("count strong", || {
-                let mut c = 0usize;
-                for i in 0..a.nrows {
-                    let (cols, vals) = a.row(i);
-                    let th = 0.08 * sq[i];
-                    for (&j, &v) in cols.iter().zip(vals) {
-                        c += (v.abs() >= th * sq[j as usize]) as usize;
-                    }
-                }
-                c
-            });
-            t("branchy push", || {
-                let mut idx: Vec<u32> = Vec::new();
-                let mut val: Vec<f64> = Vec::new();
-                for i in 0..a.nrows {
-                    let (cols, vals) = a.row(i);
-                    let th = 0.08 * sq[i];
-                    for (&j, &v) in cols.iter().zip(vals) {
-                        if v.abs() >= th * sq[j as usize] {
-                            idx.push(j);
-                            val.push(v);
-                        }
-                    }
-                }
-                idx.len()
-            });
-            t("build_rows branchy", || {
-                build_rows(
-                    a.nrows,
-                    a.ncols,
-                    || (),
-                    |_, i, idx, val| {
-                        let (cols, vals) = a.row(i);
-                        let th = 0.08 * sq[i];
-                        for (&j, &v) in cols.iter().zip(vals) {
-                            if v.abs() >= th * sq[j as usize] {
-                                idx.push(j);
-                                val.push(v);
-                            }
-                        }
-                    },
-                )
-            });
-        });
-    }
-
-    #[test]
-    #[ignore]
-    fn amg_spgemm_variants() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let a = super::tests::lattice_pub(350);
-            let (diag, _) = diagonal_and_gershgorin(&a);
-            let af = strength(&a, &diag, 0.08);
-            let (agg, nagg) = aggregate(&af);
-            let tt = tentative_prolongator(&agg, nagg);
-            let p = smooth_prolongator(&af, &tt, 0);
-            let nc = p.ncols;
-            t("full spgemm", || spgemm(&a, &p));
-            // (c) values only
-            let mut values = vec![0.0; nc];
-            t("values only", || {
-                let mut s = 0.0;
-                for i in 0..a.nrows {
-                    let (ac, av) = a.row(i);
-                    for (&k, &aik) in ac.iter().zip(av) {
-                        let (bc, bv) = p.row(k as usize);
-                        for (&j, &b) in bc.iter().zip(bv) {
-                            values[j as usize] += aik * b;
-                        }
-                    }
-                    s += values[i % nc];
-                }
-                s
-            });
-            // (d) flops only, no scatter
-            t("sum only", || {
-                let mut s = 0.0;
-                for i in 0..a.nrows {
-                    let (ac, av) = a.row(i);
-                    for (&k, &aik) in ac.iter().zip(av) {
-                        let (bc, bv) = p.row(k as usize);
-                        for (&j, &b) in bc.iter().zip(bv) {
-                            s += aik * b * j as f64;
-                        }
-                    }
-                }
-                s
-            });
-            // (e) accumulate, no drain
-            let mut acc = Accumulator::new(nc);
-            t("acc no drain", || {
-                let mut s = 0usize;
-                for i in 0..a.nrows {
-                    let (ac, av) = a.row(i);
-                    for (&k, &aik) in ac.iter().zip(av) {
-                        let (bc, bv) = p.row(k as usize);
-                        acc.add_all(bc.iter().zip(bv).map(|(&j, &b)| (j, aik * b)));
-                    }
-                    s += acc.len;
-                    for &j in &acc.cols[..acc.len] {
-                        acc.used[j as usize] = false;
-                        acc.values[j as usize] = 0.0;
-                    }
-                    acc.len = 0;
-                }
-                s
-            });
-            let mut used = vec![false; nc];
-            let mut cols: Vec<u32> = Vec::with_capacity(nc);
-            t("branchy", || {
-                let mut s = 0usize;
-                for i in 0..a.nrows {
-                    let (ac, av) = a.row(i);
-                    for (&k, &aik) in ac.iter().zip(av) {
-                        let (bc, bv) = p.row(k as usize);
-                        for (&j, &b) in bc.iter().zip(bv) {
-                            let ju = j as usize;
-                            if !used[ju] {
-                                used[ju] = true;
-                                cols.push(j);
-                            }
-                            values[ju] += aik * b;
-                        }
-                    }
-                    s += cols.len();
-                    for &j in &cols {
-                        used[j as usize] = false;
-                        values[j as usize] = 0.0;
-                    }
-                    cols.clear();
-                }
-                s
-            });
-            let mut idx = Vec::new();
-            let mut val = Vec::new();
-            t("acc + drain", || {
-                idx.clear();
-                val.clear();
-                for i in 0..a.nrows {
-                    let (ac, av) = a.row(i);
-                    for (&k, &aik) in ac.iter().zip(av) {
-                        let (bc, bv) = p.row(k as usize);
-                        acc.add_all(bc.iter().zip(bv).map(|(&j, &b)| (j, aik * b)));
-                    }
-                    acc.drain_into(&mut idx, &mut val);
-                }
-                idx.len()
-            });
-        });
-    }
-
+    /// Timings of the setup phases of the first level and of one V-cycle at 350×350;
+    /// `THREADS=1 cargo test --release --lib amg_profile -- --ignored --nocapture`.
     #[test]
     #[ignore]
     fn amg_profile() {
@@ -1733,37 +1631,34 @@ mod profile {
             t("matvec", || a.matvec(&x, &mut y));
             t("clone", || a.clone());
             let (diag, _) = t("diag+gershgorin", || diagonal_and_gershgorin(&a));
-            let inv: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
-            t("lanczos 10", || lanczos_max(&a, &inv, 10));
             let af = t("strength", || strength(&a, &diag, 0.08));
             let (agg, nagg) = t("aggregate", || aggregate(&af));
             let tt = t("tentative", || tentative_prolongator(&agg, nagg));
             let p = t("smooth_prolongator", || smooth_prolongator(&af, &tt, 0));
             let r = t("transpose", || p.transpose());
             let ap = t("spgemm A*P", || spgemm(&a, &p));
-            let ac = t("spgemm R*AP", || spgemm(&r, &ap));
-            let ra = t("spgemm R*A", || spgemm(&r, &a));
-            let ac2 = t("spgemm RA*P", || spgemm(&ra, &p));
-            eprintln!("RA nnz {} Ac2 nnz {}", ra.nnz(), ac2.nnz());
-            eprintln!(
-                "nnz A_F {} P {} AP {} Ac {} (n_c {})",
-                af.nnz(),
-                p.nnz(),
-                ap.nnz(),
-                ac.nnz(),
-                ac.nrows
-            );
+            t("spgemm R*AP", || spgemm(&r, &ap));
             t("coarsen level 0", || {
                 coarsen(&a, 0, &AmgOptions::default(), &Knobs::default())
             });
             let amg = t("Amg::new", || Amg::new(&a, &AmgOptions::default()));
-            eprintln!("sizes {:?}", amg.level_sizes());
             if let CoarseSolver::Cholesky(_) = amg.coarse {
                 let last = &amg.levels.last().unwrap().a;
                 t("cholesky", || DenseCholesky::factor(last));
             }
             let mut z = vec![0.0; a.nrows];
             t("apply", || amg.apply(&x, &mut z));
+            for (l, lev) in amg.levels.iter().enumerate() {
+                let n = lev.a.nrows as f64;
+                let pn = lev.transfer.as_ref().map_or(0, |t| t.p.nnz());
+                eprintln!(
+                    "level {l}: n {} nnz/row A {:.1} P {:.2} rho {:.3}",
+                    lev.a.nrows,
+                    lev.a.nnz() as f64 / n,
+                    pn as f64 / n,
+                    lev.rho
+                );
+            }
         });
     }
 }

@@ -1,0 +1,502 @@
+//! Rigid bodies made of particles: the wedge, its motion, the hydrodynamic force, sensors.
+//!
+//! **Geometry.** A 2D wedge of dead-rise angle β, breadth B and tilt θ: in the body frame the
+//! keel is the origin, the left side rises at β − θ and the right side at β + θ above the
+//! horizontal (a rotation by θ about the keel of the symmetric wedge, making the left side
+//! flatter), and a flat deck closes the section at height (B/2) tan β of the untilted wedge. The
+//! outline is laid with particles at spacing ≈ l0 (the keel is a particle): one wall layer on the
+//! outline, then dummy layers on outlines offset inward by k·l0, k = 1..⌊r_e/l0⌋ (the paper's
+//! Fig. 3).
+//!
+//! **Motion** (per unit width): Newton's law for the centre of gravity, eq. (12),
+//! M dV_G/dt = M g + F, and for the rotation I dω/dt = M_G, each only for the degrees of freedom
+//! listed in `dofs`; the others stay fixed. `prescribed` motion follows a given velocity.
+//!
+//! **Coupling** (documented choice; the paper does not state it): staggered. In the explicit part
+//! of the step the body moves with its velocity Vⁿ (r* = rⁿ + Δt Vⁿ for its particles, which carry
+//! the rigid velocity V + ω × (r − r_G) into the divergence and viscosity); after the pressure
+//! solve the force F^{n+1} at r* gives V^{n+1} = Vⁿ + Δt (g + F^{n+1}/M).
+//!
+//! **Force** (documented choice): the sum of the pairwise pressure forces of eq. (3) between fluid
+//! particles i and body particles j, taken as the reaction of the force on the fluid:
+//! F = Σ_i Σ_j m_i (D/(ρ n⁰)) (P_i + P_j) (r_j − r_i) W_ij / |r_j − r_i|², m_i = ρ l0², with
+//! P_j := P_i for the body's dummy particles as everywhere (see `operators`). This is exactly the
+//! momentum the fluid loses to the body, so fluid and body together conserve momentum. The moment
+//! about the centre of gravity sums (r_j − r_G) × F_ij.
+
+use crate::kernel::Reference;
+use crate::math::{Real, Vector};
+use crate::neighbors::Neighbors;
+use crate::particles::{Kind, Particles};
+
+/// A degree of freedom of a rigid body in the plane.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dof {
+    /// Horizontal translation.
+    X,
+    /// Vertical translation.
+    Y,
+    /// Rotation about the centre of gravity.
+    Rotation,
+}
+
+/// How a body moves.
+#[derive(Clone, Debug)]
+pub enum Motion {
+    /// Free in the listed degrees of freedom, under gravity and the fluid force.
+    Free(Vec<Dof>),
+    /// Prescribed velocity: a table of (t, vx, vy), linearly interpolated (one row: constant).
+    Prescribed(Vec<(Real, Real, Real)>),
+}
+
+/// A pressure sensor on a body side, moving with the body.
+#[derive(Clone, Debug)]
+pub struct Sensor {
+    /// Name (the `p_<name>` column).
+    pub name: String,
+    /// Position in the body frame (m).
+    pub local: Vector,
+    /// Averaging radius (m).
+    pub radius: Real,
+}
+
+/// A rigid body: its outline, mass properties, state and sensors.
+#[derive(Clone, Debug)]
+pub struct RigidBody {
+    /// Outline polygon in the body frame, counter-clockwise (m).
+    pub outline: Vec<Vector>,
+    /// The keel, in the body frame (m).
+    pub keel: Vector,
+    /// Mass per unit width (kg/m).
+    pub mass: Real,
+    /// Moment of inertia about the centre of gravity per unit width (kg·m²/m).
+    pub inertia: Real,
+    /// Centre of gravity in the body frame (m).
+    pub cog_local: Vector,
+    /// Centre of gravity position (m).
+    pub x: Vector,
+    /// Rotation angle, counter-clockwise (rad).
+    pub theta: Real,
+    /// Velocity of the centre of gravity (m/s).
+    pub v: Vector,
+    /// Angular velocity (rad/s).
+    pub omega: Real,
+    /// Motion mode.
+    pub motion: Motion,
+    /// Sensors.
+    pub sensors: Vec<Sensor>,
+    /// Last hydrodynamic force per unit width (N/m).
+    pub force: Vector,
+    /// Last hydrodynamic moment about the centre of gravity (N·m/m).
+    pub moment: Real,
+}
+
+/// The corners of a wedge in its body frame (keel at the origin), counter-clockwise:
+/// keel, right chine, left chine.
+pub fn wedge_outline(deadrise_deg: Real, breadth: Real, tilt_deg: Real) -> Vec<Vector> {
+    let beta = deadrise_deg.to_radians();
+    let half = 0.5 * breadth;
+    let h = half * beta.tan();
+    let sym = [Vector::ZERO, Vector::new(half, h), Vector::new(-half, h)];
+    // Tilt: rotate clockwise by θ about the keel, so the left side becomes flatter.
+    sym.iter()
+        .map(|p| p.rotated(-tilt_deg.to_radians()))
+        .collect()
+}
+
+/// Area, centroid and polar moment of area about the centroid of a simple polygon.
+pub fn polygon_properties(poly: &[Vector]) -> (Real, Vector, Real) {
+    let n = poly.len();
+    let (mut a, mut cx, mut cy, mut ixx, mut iyy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for k in 0..n {
+        let (p, q) = (poly[k], poly[(k + 1) % n]);
+        let c = p.cross(q);
+        a += c;
+        cx += (p.x + q.x) * c;
+        cy += (p.y + q.y) * c;
+        ixx += (p.y * p.y + p.y * q.y + q.y * q.y) * c;
+        iyy += (p.x * p.x + p.x * q.x + q.x * q.x) * c;
+    }
+    let a = 0.5 * a;
+    let c = Vector::new(cx / (6.0 * a), cy / (6.0 * a));
+    let j_origin = (ixx + iyy) / 12.0;
+    (a, c, j_origin - a * c.norm2())
+}
+
+/// Particles along a closed polygon at spacing ≈ `l0`, every corner included.
+pub fn lay_outline(poly: &[Vector], l0: Real) -> Vec<Vector> {
+    let mut pts = Vec::new();
+    for k in 0..poly.len() {
+        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+        let n = ((b - a).norm() / l0).round().max(1.0) as usize;
+        for i in 0..n {
+            pts.push(a + (i as Real / n as Real) * (b - a));
+        }
+    }
+    pts
+}
+
+/// The polygon offset inward by `d` (each edge moved along its inward normal), for a convex
+/// counter-clockwise polygon. `None` when it collapses.
+pub fn offset_inward(poly: &[Vector], d: Real) -> Option<Vec<Vector>> {
+    let n = poly.len();
+    // Edge k from poly[k] to poly[k+1]; its inward normal for a CCW polygon is the left normal.
+    let lines: Vec<(Vector, Vector)> = (0..n)
+        .map(|k| {
+            let (a, b) = (poly[k], poly[(k + 1) % n]);
+            let t = b - a;
+            let t = (1.0 / t.norm()) * t;
+            (a + d * t.perp(), t)
+        })
+        .collect();
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let (p1, t1) = lines[(k + n - 1) % n];
+        let (p2, t2) = lines[k];
+        let den = t1.cross(t2);
+        if den.abs() < 1e-12 {
+            return None;
+        }
+        let s = (p2 - p1).cross(t2) / den;
+        out.push(p1 + s * t1);
+    }
+    // Collapsed if orientation flipped or the area vanished.
+    let (a, _, _) = polygon_properties(&out);
+    let (a0, _, _) = polygon_properties(poly);
+    if a <= 0.0 || a > a0 { None } else { Some(out) }
+}
+
+/// Whether `p` lies inside the polygon (even–odd rule).
+pub fn inside(poly: &[Vector], p: Vector) -> bool {
+    let mut c = false;
+    let n = poly.len();
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        if (a.y > p.y) != (b.y > p.y) && p.x < a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x) {
+            c = !c;
+        }
+    }
+    c
+}
+
+/// Distance from `p` to the polygon's boundary.
+pub fn distance_to_outline(poly: &[Vector], p: Vector) -> Real {
+    let n = poly.len();
+    (0..n)
+        .map(|k| {
+            let (a, b) = (poly[k], poly[(k + 1) % n]);
+            let t = b - a;
+            let s = ((p - a).dot(t) / t.norm2()).clamp(0.0, 1.0);
+            (p - (a + s * t)).norm()
+        })
+        .fold(Real::MAX, Real::min)
+}
+
+impl RigidBody {
+    /// Body-frame → world position.
+    #[inline]
+    pub fn to_world(&self, local: Vector) -> Vector {
+        self.x + (local - self.cog_local).rotated(self.theta)
+    }
+
+    /// Rigid velocity at a body-frame point.
+    #[inline]
+    pub fn velocity_at(&self, local: Vector) -> Vector {
+        self.v + self.omega * (local - self.cog_local).rotated(self.theta).perp()
+    }
+
+    /// The outline in world coordinates.
+    pub fn world_outline(&self) -> Vec<Vector> {
+        self.outline.iter().map(|p| self.to_world(*p)).collect()
+    }
+
+    /// The keel in world coordinates.
+    pub fn keel_world(&self) -> Vector {
+        self.to_world(self.keel)
+    }
+
+    /// Adds the body's particles (wall layer on the outline, dummy layers inside) to `p`, with
+    /// body index `id`.
+    pub fn add_particles(&self, p: &mut Particles, id: u32, l0: Real, layers: usize) {
+        let add = |pts: Vec<Vector>, kind: Kind, p: &mut Particles| {
+            for q in pts {
+                p.push(self.to_world(q), kind, id);
+                let i = p.len() - 1;
+                p.local[i] = q;
+                p.vel[i] = self.velocity_at(q);
+            }
+        };
+        add(lay_outline(&self.outline, l0), Kind::Wall, p);
+        for k in 1..=layers {
+            match offset_inward(&self.outline, k as Real * l0) {
+                Some(poly) => add(lay_outline(&poly, l0), Kind::Dummy, p),
+                None => break,
+            }
+        }
+    }
+
+    /// The velocity the motion mode prescribes at time `t` (prescribed motion only).
+    fn prescribed_velocity(table: &[(Real, Real, Real)], t: Real) -> Vector {
+        if table.len() == 1 || t <= table[0].0 {
+            return Vector::new(table[0].1, table[0].2);
+        }
+        let k = table.partition_point(|r| r.0 < t);
+        if k >= table.len() {
+            let r = table[table.len() - 1];
+            return Vector::new(r.1, r.2);
+        }
+        let (a, b) = (table[k - 1], table[k]);
+        let s = (t - a.0) / (b.0 - a.0);
+        Vector::new(a.1 + s * (b.1 - a.1), a.2 + s * (b.2 - a.2))
+    }
+
+    /// Moves the body by one step with its current velocity (the explicit part).
+    pub fn advance_position(&mut self, dt: Real) {
+        self.x += dt * self.v;
+        self.theta += dt * self.omega;
+    }
+
+    /// Updates the velocity from gravity and the force/moment at the end of the step ending at
+    /// time `t`.
+    pub fn advance_velocity(&mut self, dt: Real, t: Real, gravity: Vector) {
+        match &self.motion {
+            Motion::Free(dofs) => {
+                let a = gravity + (1.0 / self.mass) * self.force;
+                if dofs.contains(&Dof::X) {
+                    self.v.x += dt * a.x;
+                }
+                if dofs.contains(&Dof::Y) {
+                    self.v.y += dt * a.y;
+                }
+                if dofs.contains(&Dof::Rotation) {
+                    self.omega += dt * self.moment / self.inertia;
+                }
+            }
+            Motion::Prescribed(table) => {
+                self.v = Self::prescribed_velocity(table, t);
+                self.omega = 0.0;
+            }
+        }
+    }
+
+    /// Mean pressure of the body's wall particles within the sensor radius.
+    pub fn sensor_pressure(&self, s: &Sensor, p: &Particles, id: u32) -> Real {
+        let at = self.to_world(s.local);
+        let (mut sum, mut n) = (0.0, 0usize);
+        for i in 0..p.len() {
+            if p.body[i] == id && p.kind[i] == Kind::Wall && (p.pos[i] - at).norm() <= s.radius {
+                sum += p.p[i];
+                n += 1;
+            }
+        }
+        if n > 0 { sum / n as Real } else { 0.0 }
+    }
+}
+
+/// Places every body particle rigidly at the body's pose and gives it the rigid velocity.
+pub fn place_particles(bodies: &[RigidBody], p: &mut Particles) {
+    for i in 0..p.len() {
+        let b = p.body[i];
+        if b != crate::particles::NO_BODY {
+            let body = &bodies[b as usize];
+            p.pos[i] = body.to_world(p.local[i]);
+            p.vel[i] = body.velocity_at(p.local[i]);
+        }
+    }
+}
+
+/// The pairwise pressure force and moment of the fluid on each body (see the module notes),
+/// from the neighbour lists and pressures at r*.
+pub fn pressure_forces(
+    bodies: &mut [RigidBody],
+    p: &Particles,
+    nb: &Neighbors,
+    r: &Reference,
+    rho: Real,
+) {
+    let m = rho * r.l0 * r.l0;
+    let c = m * r.grad_coef() / rho;
+    let mut f = vec![Vector::ZERO; bodies.len()];
+    let mut mo = vec![0.0; bodies.len()];
+    // Serial, in particle order: a fixed summation order whatever the thread count.
+    for i in 0..p.len() {
+        if p.kind[i] != Kind::Fluid {
+            continue;
+        }
+        for k in nb.range(i) {
+            let j = nb.j[k] as usize;
+            let b = p.body[j];
+            if b == crate::particles::NO_BODY {
+                continue;
+            }
+            let pj = if p.kind[j] == Kind::Dummy {
+                p.p[i]
+            } else {
+                p.p[j]
+            };
+            let d = nb.dr[k];
+            let fij = (c * (p.p[i] + pj) * nb.w[k] / d.norm2()) * d;
+            f[b as usize] += fij;
+            mo[b as usize] += (p.pos[j] - bodies[b as usize].x).cross(fij);
+        }
+    }
+    for (k, body) in bodies.iter_mut().enumerate() {
+        body.force = f[k];
+        body.moment = mo[k];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wedge_geometry_and_tilt() {
+        let w = wedge_outline(30.0, 0.5, 10.0);
+        // Left side (keel → left chine) rises at β − θ = 20°, right side at β + θ = 40°.
+        let left = w[2] - w[0];
+        let right = w[1] - w[0];
+        assert!(((left.y / -left.x).atan().to_degrees() - 20.0).abs() < 1e-9);
+        assert!(((right.y / right.x).atan().to_degrees() - 40.0).abs() < 1e-9);
+        let (a, c, j) = polygon_properties(&wedge_outline(30.0, 0.5, 0.0));
+        let h = 0.25 * 30f64.to_radians().tan();
+        assert!((a - 0.5 * 0.5 * h).abs() < 1e-12);
+        assert!((c.y - 2.0 * h / 3.0).abs() < 1e-12 && c.x.abs() < 1e-12);
+        assert!(j > 0.0);
+    }
+
+    #[test]
+    fn offsets_shrink_and_points_are_spaced() {
+        let w = wedge_outline(30.0, 0.5, 0.0);
+        let pts = lay_outline(&w, 0.005);
+        for k in 0..pts.len() {
+            let d = (pts[(k + 1) % pts.len()] - pts[k]).norm();
+            assert!(d > 0.9 * 0.005 && d < 1.1 * 0.005, "{d}");
+        }
+        let inner = offset_inward(&w, 0.01).unwrap();
+        for q in &inner {
+            assert!(inside(&w, *q));
+            assert!((distance_to_outline(&w, *q) - 0.01).abs() < 1e-9);
+        }
+        assert!(offset_inward(&w, 1.0).is_none());
+    }
+}
+
+/// The rigid bodies of a run, coupled to the fluid through [`crate::step::Coupling`].
+#[derive(Clone, Debug, Default)]
+pub struct Bodies {
+    /// The bodies, indexed by the particles' `body` field.
+    pub list: Vec<RigidBody>,
+    /// Gravity vector (m/s²).
+    pub gravity: Vector,
+    /// Fluid density (kg/m³).
+    pub rho: Real,
+    /// Time at the start of the current step (s).
+    pub t: Real,
+}
+
+impl crate::step::Coupling for Bodies {
+    fn move_bodies(&mut self, p: &mut Particles, dt: Real) {
+        if self.list.is_empty() {
+            return;
+        }
+        for b in self.list.iter_mut() {
+            b.advance_position(dt);
+        }
+        place_particles(&self.list, p);
+    }
+
+    fn pressure_solved(&mut self, p: &Particles, nb: &Neighbors, r: &Reference, dt: Real) {
+        if self.list.is_empty() {
+            return;
+        }
+        pressure_forces(&mut self.list, p, nb, r, self.rho);
+        let t = self.t + dt;
+        for b in self.list.iter_mut() {
+            b.advance_velocity(dt, t, self.gravity);
+        }
+    }
+}
+
+/// Builds the wedge of a case's `[body]` section at its starting pose.
+pub fn wedge_from_case(case: &crate::case::Case) -> Option<RigidBody> {
+    let spec = case.body.as_ref()?;
+    let l0 = case.particles.l0;
+    let g = case.physics.gravity;
+    let outline = wedge_outline(spec.deadrise, spec.breadth, spec.tilt);
+    let (area, cog_local, polar) = polygon_properties(&outline);
+    let surface = case.surface_level();
+    let (keel_y, vy) = match spec.start.as_str() {
+        "contact" => {
+            let gap = spec.gap * l0;
+            (
+                surface + gap,
+                -(2.0 * g * (spec.drop_height - gap).max(0.0)).sqrt(),
+            )
+        }
+        _ => (surface + spec.drop_height, 0.0),
+    };
+    let motion = if spec.motion == "prescribed" {
+        let table = match spec.velocity {
+            Some(v) => vec![(0.0, v[0], v[1])],
+            None => spec
+                .velocity_table
+                .iter()
+                .map(|r| (r[0], r[1], r[2]))
+                .collect(),
+        };
+        Motion::Prescribed(table)
+    } else {
+        Motion::Free(
+            spec.dofs
+                .iter()
+                .map(|d| match d.as_str() {
+                    "x" => Dof::X,
+                    "y" => Dof::Y,
+                    _ => Dof::Rotation,
+                })
+                .collect(),
+        )
+    };
+    let beta = spec.deadrise.to_radians();
+    let sensors = spec
+        .sensor
+        .iter()
+        .map(|s| {
+            // The side's direction in the body frame: keel → chine.
+            let chine = if s.side == "left" {
+                outline[2]
+            } else {
+                outline[1]
+            };
+            let dir = (1.0 / chine.norm()) * chine;
+            Sensor {
+                name: s.name.clone(),
+                local: s.distance * dir,
+                radius: s.radius * l0,
+            }
+        })
+        .collect();
+    let _ = beta;
+    let mut body = RigidBody {
+        keel: Vector::ZERO,
+        mass: spec.mass,
+        inertia: spec.inertia.unwrap_or(spec.mass * polar / area),
+        cog_local,
+        x: Vector::ZERO,
+        theta: 0.0,
+        v: Vector::new(0.0, vy),
+        omega: 0.0,
+        motion,
+        sensors,
+        force: Vector::ZERO,
+        moment: 0.0,
+        outline,
+    };
+    if let Motion::Prescribed(table) = &body.motion {
+        body.v = RigidBody::prescribed_velocity(table, 0.0);
+    }
+    // Place the keel at (spec.x, keel_y).
+    body.x = Vector::new(spec.x, keel_y) + cog_local;
+    Some(body)
+}
