@@ -1107,7 +1107,7 @@ impl DenseCholesky {
                 let s = l[i * n + j] - dense_dot(&l[i * n..i * n + j], &l[j * n..j * n + j]);
                 if i == j {
                     let aii = l[i * n + i];
-                    if !(s > 1e-13 * aii.abs()) || !s.is_finite() {
+                    if !s.is_finite() || s <= 1e-13 * aii.abs() {
                         return None;
                     }
                     l[i * n + i] = s.sqrt();
@@ -1362,8 +1362,35 @@ mod tests {
             let (c, _) = ac.row(i);
             assert!(c.windows(2).all(|w| w[0] < w[1]), "columns sorted");
         }
-        // The tentative prolongator has orthonormal columns and P reproduces... the
-        // aggregates cover every node exactly once.
+        let (r, ac2) = galerkin(&a, p);
+        assert_eq!(dense(&r), dense(&p.transpose()));
+        assert_eq!(ac2.values, ac.values);
+
+        // A product spanning several row chunks against a row-by-row reference (BTreeMap).
+        let big = lattice(80);
+        let h = Amg::new(&big, &AmgOptions::default());
+        let bp = &h.levels[0].transfer.as_ref().unwrap().p;
+        let prod = spgemm(&big, bp);
+        assert!(big.nrows > 2 * ROW_CHUNK);
+        for i in 0..big.nrows {
+            let mut want = std::collections::BTreeMap::new();
+            let (ac, av) = big.row(i);
+            for (&k, &aik) in ac.iter().zip(av) {
+                let (pc, pv) = bp.row(k as usize);
+                for (&j, &pkj) in pc.iter().zip(pv) {
+                    *want.entry(j).or_insert(0.0) += aik * pkj;
+                }
+            }
+            let (gc, gv) = prod.row(i);
+            assert_eq!(gc.len(), want.len());
+            for ((&j, &v), (&wj, &wv)) in gc.iter().zip(gv).zip(want.iter()) {
+                assert_eq!(j, wj);
+                assert!((v - wv).abs() <= 1e-13 * wv.abs().max(1.0));
+            }
+        }
+
+        // The aggregates cover every node exactly once and the tentative prolongator has
+        // orthonormal columns.
         let t = {
             let (diag, _) = diagonal_and_gershgorin(&a);
             let (agg, nagg) = aggregate(&strength(&a, &diag, 0.08));
