@@ -98,9 +98,9 @@ pub fn wedge_outline(deadrise_deg: Real, breadth: Real, tilt_deg: Real) -> Vec<V
     let half = 0.5 * breadth;
     let h = half * beta.tan();
     let sym = [Vector::ZERO, Vector::new(half, h), Vector::new(-half, h)];
-    // Tilt: rotate clockwise by θ about the keel, so the left side becomes flatter.
+    // Tilt: rotate counter-clockwise by θ about the keel, so the left side becomes flatter.
     sym.iter()
-        .map(|p| p.rotated(-tilt_deg.to_radians()))
+        .map(|p| p.rotated(tilt_deg.to_radians()))
         .collect()
 }
 

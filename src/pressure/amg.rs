@@ -1677,6 +1677,13 @@ mod profile {
             t("apply", || amg.apply(&x, &mut z));
             for (l, lev) in amg.levels.iter().enumerate() {
                 let n = lev.a.nrows as f64;
+                eprintln!(
+                    "level {l}: gershgorin {:.3} lanczos(5) {:.3} lanczos(10) {:.3} lanczos(40) {:.3}",
+                    lev.rho,
+                    lanczos_max(&lev.a, &lev.inv_diag, 5) / LANCZOS_SAFETY,
+                    lanczos_max(&lev.a, &lev.inv_diag, 10) / LANCZOS_SAFETY,
+                    lanczos_max(&lev.a, &lev.inv_diag, 40) / LANCZOS_SAFETY
+                );
                 let pn = lev.transfer.as_ref().map_or(0, |t| t.p.nnz());
                 eprintln!(
                     "level {l}: n {} nnz/row A {:.1} P {:.2} rho {:.3}",
