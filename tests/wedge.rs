@@ -62,3 +62,175 @@ fn free_fall_reaches_the_ideal_entry_velocity() {
     assert!((ve - ve0).abs() / ve0 < 0.005);
     assert!((te - te0).abs() < dt);
 }
+
+/// Constant-velocity entry at 3.13 m/s: vertical force per unit width against Wagner and
+/// generalized Wagner over 5–25 ms after entry, and the wetted half-width against
+/// c = (π/2) V t / tan β.
+#[test]
+fn constant_velocity_entry_against_wagner_theory() {
+    let case = wedge("wedge-constant-velocity", 0.01, |_| {});
+    let (rho, v, beta) = (case.physics.density, 3.13f64, 30f64.to_radians());
+    let (sim, rows) = run_after_entry(case, 0.025);
+    let te = sim.t_entry.unwrap();
+    let (kf, kt) = (col(&sim, "force_y"), col(&sim, "t"));
+    // Force coefficient F / (ρ V³ t), averaged over 5–25 ms after entry (the MPS force
+    // oscillates from step to step; the mean over 40 steps is compared).
+    let window: Vec<f64> = rows
+        .iter()
+        .filter(|r| r[kt] - te >= 0.005 && r[kt] - te <= 0.025)
+        .map(|r| r[kf] / (rho * v.powi(3) * (r[kt] - te)))
+        .collect();
+    let cf = window.iter().sum::<f64>() / window.len() as f64;
+    let wagner = std::f64::consts::PI.powi(3) / (4.0 * beta.tan().powi(2));
+    let gen_wagner = 16.7;
+    let karman = std::f64::consts::PI / beta.tan().powi(2);
+    // Wetted half-width at the end: the largest |x − x_keel| of body wall particles under
+    // positive pressure.
+    let p = &sim.particles;
+    let b = &sim.bodies.list[0];
+    let keel = b.keel_world();
+    let c = (0..p.len())
+        .filter(|&i| p.body[i] == 0 && p.kind[i] == mps::particles::Kind::Wall && p.p[i] > 0.0)
+        .map(|i| (p.pos[i].x - keel.x).abs())
+        .fold(0.0f64, f64::max);
+    let t = sim.t - te;
+    let c_wagner = std::f64::consts::FRAC_PI_2 * v * t / beta.tan();
+    println!(
+        "constant velocity: F/(rho V^3 t) over 5-25 ms = {cf:.2} (Wagner {wagner:.2}: {:+.0}%, generalized Wagner {gen_wagner}: {:+.0}%, von Karman {karman:.2}); wetted half-width at {:.1} ms {c:.4} m vs Wagner {c_wagner:.4} m ({:+.0}%)",
+        100.0 * (cf - wagner) / wagner,
+        100.0 * (cf - gen_wagner) / gen_wagner,
+        1e3 * t,
+        100.0 * (c - c_wagner) / c_wagner
+    );
+    // The theories bracket the physical force: von Kármán (no pile-up) below, Wagner above.
+    assert!(cf > karman && cf < wagner, "force coefficient {cf}");
+    // The wetted width lies between von Kármán's ζ/tan β and 1.2 × Wagner's.
+    let c_karman = v * t / beta.tan();
+    assert!(c > c_karman && c < 1.2 * c_wagner, "wetted half-width {c}");
+}
+
+/// The three tilts at coarse resolution (l0 = 0.01 m) from contact, 20 ms after entry:
+/// (peak S1, S1 wetting time, R1 wetting time, wetted left, wetted right, v at 20 ms).
+fn tilt_runs() -> Vec<(f64, f64, f64, f64, f64, f64)> {
+    let mut out = Vec::new();
+    for name in ["wedge-tilt0", "wedge-tilt10", "wedge-tilt20"] {
+        let case = wedge(name, 0.01, |c| {
+            let b = c.body.as_mut().unwrap();
+            b.start = "contact".into();
+        });
+        let (sim, rows) = run_after_entry(case, 0.020);
+        let te = sim.t_entry.unwrap();
+        let (ks1, kr1, kv, kt) = (
+            col(&sim, "p_S1"),
+            col(&sim, "p_R1"),
+            col(&sim, "body_vy"),
+            col(&sim, "t"),
+        );
+        let peak = |k: usize| rows.iter().map(|r| r[k]).fold(0.0f64, f64::max);
+        let first = |k: usize| {
+            rows.iter()
+                .find(|r| r[k] > 0.0)
+                .map_or(f64::INFINITY, |r| r[kt] - te)
+        };
+        let v20 = -rows.last().unwrap()[kv];
+        // Wetted lengths along each side at the end: body wall particles under pressure.
+        let p = &sim.particles;
+        let b = &sim.bodies.list[0];
+        let keel = b.keel_world();
+        let (mut left, mut right) = (0.0f64, 0.0f64);
+        for i in 0..p.len() {
+            if p.body[i] == 0
+                && p.kind[i] == mps::particles::Kind::Wall
+                && p.p[i] > 0.0
+                && p.pos[i].y < keel.y + 0.2
+            {
+                let d = (p.pos[i] - keel).norm();
+                if p.pos[i].x < keel.x {
+                    left = left.max(d)
+                } else {
+                    right = right.max(d)
+                }
+            }
+        }
+        println!(
+            "{name}: peak S1 {:.0} Pa, R1 {:.0} Pa; S1 wets at {:.1} ms, R1 at {:.1} ms; wetted left {:.3} m, right {:.3} m; v at 20 ms {:.3} m/s",
+            peak(ks1),
+            peak(kr1),
+            1e3 * first(ks1),
+            1e3 * first(kr1),
+            left,
+            right,
+            v20
+        );
+        out.push((peak(ks1), first(ks1), first(kr1), left, right, v20));
+    }
+    out
+}
+
+/// The paper's findings for the tilts: peak pressure on the left side rises with tilt, and the
+/// left side wets first and more.
+#[test]
+fn tilt_raises_left_pressure_and_wets_left_first() {
+    let out = tilt_runs();
+    // Peak pressure at S1 rises with tilt.
+    assert!(
+        out[0].0 < out[1].0 && out[1].0 < out[2].0,
+        "S1 peaks {:?}",
+        out.iter().map(|o| o.0).collect::<Vec<_>>()
+    );
+    for o in &out[1..] {
+        // The left side wets first and more.
+        assert!(
+            o.1 <= o.2,
+            "left sensor wets at {} s, right at {} s",
+            o.1,
+            o.2
+        );
+        assert!(o.3 > o.4, "wetted left {} m, right {} m", o.3, o.4);
+    }
+}
+
+/// The paper's third finding: the wedge decelerates faster with tilt. This check FAILS at
+/// present and is not run by default: at l0 = 0.01 m fluid particles cross the wall layer of the
+/// flat (10°) side of the 20° wedge within the first milliseconds (35 of them inside the body
+/// after 25 ms), which removes their pressure force, so the tilted wedges keep more speed than
+/// the symmetric one (measured v at 20 ms: 2.84, 2.96, 2.94 m/s for 0°, 10°, 20°). Run it with
+/// `cargo test --release -- --ignored` to check a fix.
+#[test]
+#[ignore = "fails: fluid penetrates the flat side of the tilted wedge (see docs/validation.md)"]
+fn tilt_decelerates_faster() {
+    let out = tilt_runs();
+    assert!(
+        out[0].5 > out[1].5 && out[1].5 > out[2].5,
+        "v at 20 ms {:?}",
+        out.iter().map(|o| o.5).collect::<Vec<_>>()
+    );
+}
+
+/// With gravity off, a wedge held in water at rest stays at rest with no spurious force.
+#[test]
+fn body_and_fluid_at_rest_stay_at_rest_without_gravity() {
+    let case = wedge("wedge-tilt0", 0.02, |c| {
+        c.physics.gravity = 0.0;
+        let b = c.body.as_mut().unwrap();
+        b.start = "contact".into();
+        b.gap = 0.0;
+        b.drop_height = 0.0;
+        b.motion = "prescribed".into();
+        b.velocity = Some([0.0, 0.0]);
+        c.time.end = 0.1;
+    });
+    let mut sim = Simulation::new(case);
+    let mut fmax = 0.0f64;
+    let mut vmax = 0.0f64;
+    for _ in 0..100 {
+        sim.step().unwrap();
+        fmax = fmax.max(sim.bodies.list[0].force.norm());
+        vmax = vmax.max(sim.row()[col(&sim, "max_speed")]);
+    }
+    println!(
+        "at rest without gravity: max |F| {fmax:.3e} N/m, max fluid speed {vmax:.3e} m/s over 100 steps"
+    );
+    assert!(fmax < 1e-6, "spurious force {fmax}");
+    assert!(vmax < 1e-9, "spurious fluid motion {vmax}");
+}

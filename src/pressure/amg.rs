@@ -129,6 +129,12 @@ struct Knobs {
     rho_prolongator: usize,
     /// Lower end of the Chebyshev interval as a fraction α of its upper end.
     cheb_lower: f64,
+    /// Lanczos estimates (if requested above) only on levels `l ≥ lanczos_from_level`.
+    lanczos_from_level: usize,
+    /// Strength threshold on level `l` is `θ · theta_decay^l`.
+    theta_decay: f64,
+    /// Extra Chebyshev degree (or Jacobi sweeps) on levels `l ≥ 1`.
+    coarse_extra: usize,
 }
 
 impl Default for Knobs {
@@ -138,6 +144,9 @@ impl Default for Knobs {
             rho_smoother: 0,
             rho_prolongator: 0,
             cheb_lower: 0.3,
+            lanczos_from_level: 0,
+            theta_decay: 1.0,
+            coarse_extra: 0,
         }
     }
 }
@@ -196,6 +205,7 @@ pub struct Amg {
     smoother: Smoother,
     omega: f64,
     cheb_lower: f64,
+    coarse_extra: usize,
     presmooth: usize,
     postsmooth: usize,
     work: Mutex<Vec<Work>>,
@@ -254,6 +264,7 @@ impl Amg {
             smoother: opts.smoother,
             omega: opts.smoother_omega,
             cheb_lower: knobs.cheb_lower,
+            coarse_extra: knobs.coarse_extra,
             presmooth: opts.presmooth,
             postsmooth: opts.postsmooth,
             work: Mutex::new(Vec::new()),
@@ -313,13 +324,14 @@ impl Amg {
             self.coarse_solve(lev, b, x, t);
             return;
         };
-        self.smooth(lev, b, x, t, s, self.presmooth, true);
+        let extra = if l > 0 { self.coarse_extra } else { 0 };
+        self.smooth(lev, b, x, t, s, self.presmooth, extra, true);
         residual(&lev.a, b, x, t);
         let (w, rest) = deeper.split_first_mut().expect("work for every level");
         tr.r.matvec(t, &mut w.b);
         self.vcycle(l + 1, &w.b, &mut w.x, &mut w.t, &mut w.s, rest);
         prolong_add(&tr.p, &w.x, x);
-        self.smooth(lev, b, x, t, s, self.postsmooth, false);
+        self.smooth(lev, b, x, t, s, self.postsmooth, extra, false);
     }
 
     /// Applies `sweeps` smoothing steps to `A x = b`; with `zero_init` the incoming `x` is
@@ -333,8 +345,13 @@ impl Amg {
         t: &mut [f64],
         s: &mut [f64],
         sweeps: usize,
+        extra: usize,
         zero_init: bool,
     ) {
+        let sweeps = match self.smoother {
+            Smoother::Jacobi if sweeps > 0 => sweeps + extra,
+            _ => sweeps,
+        };
         if sweeps == 0 && zero_init {
             x.par_iter_mut().for_each(|v| *v = 0.0);
         }
@@ -347,7 +364,18 @@ impl Amg {
                 }
                 Smoother::Chebyshev(degree) => {
                     let (lo, hi) = (self.cheb_lower * lev.rho, lev.rho);
-                    chebyshev(&lev.a, &lev.inv_diag, lo, hi, degree, b, x, t, s, zero);
+                    chebyshev(
+                        &lev.a,
+                        &lev.inv_diag,
+                        lo,
+                        hi,
+                        degree + extra,
+                        b,
+                        x,
+                        t,
+                        s,
+                        zero,
+                    );
                 }
             }
         }
@@ -399,7 +427,8 @@ fn coarsen(a: &Csr, l: usize, opts: &AmgOptions, knobs: &Knobs) -> LevelSetup {
         .iter()
         .map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 })
         .collect();
-    let rho = if knobs.rho_smoother == 0 {
+    let lanczos_here = l >= knobs.lanczos_from_level;
+    let rho = if knobs.rho_smoother == 0 || !lanczos_here {
         gersh
     } else {
         lanczos_max(a, &inv_diag, knobs.rho_smoother).min(gersh)
@@ -412,16 +441,33 @@ fn coarsen(a: &Csr, l: usize, opts: &AmgOptions, knobs: &Knobs) -> LevelSetup {
     if n <= opts.coarse_size || l + 1 >= opts.max_levels.max(1) {
         return setup;
     }
-    let af = strength(a, &diag, opts.strength_threshold);
+    let theta = opts.strength_threshold * knobs.theta_decay.powi(l as i32);
+    let af = strength(a, &diag, theta);
     let (agg, nagg) = aggregate(&af);
     if nagg == 0 || nagg >= n {
         return setup;
     }
     let t = tentative_prolongator(&agg, nagg);
     let p = if knobs.filter {
-        smooth_prolongator(&af, &t, knobs.rho_prolongator)
+        smooth_prolongator(
+            &af,
+            &t,
+            if lanczos_here {
+                knobs.rho_prolongator
+            } else {
+                0
+            },
+        )
     } else {
-        smooth_prolongator(a, &t, knobs.rho_prolongator)
+        smooth_prolongator(
+            a,
+            &t,
+            if lanczos_here {
+                knobs.rho_prolongator
+            } else {
+                0
+            },
+        )
     };
     let (r, ac) = galerkin(a, &p);
     setup.next = Some((Transfer { p, r }, ac));
@@ -1517,6 +1563,66 @@ mod tests {
                         configs.push((base.clone(), Knobs { cheb_lower, ..k0 }));
                     }
                 }
+                "quality" => {
+                    let mut ks = Vec::new();
+                    for (rs, rp, from) in
+                        [(0, 0, 0), (10, 10, 1), (10, 0, 1), (0, 10, 1), (10, 10, 0)]
+                    {
+                        for theta_decay in [1.0, 0.5] {
+                            for coarse_extra in [0, 1] {
+                                ks.push(Knobs {
+                                    rho_smoother: rs,
+                                    rho_prolongator: rp,
+                                    lanczos_from_level: from,
+                                    theta_decay,
+                                    coarse_extra,
+                                    ..k0
+                                });
+                            }
+                        }
+                    }
+                    for coarse_size in [50, 400] {
+                        for smoother in [Smoother::Jacobi, Smoother::Chebyshev(2)] {
+                            for k in &ks {
+                                let o = AmgOptions {
+                                    coarse_size,
+                                    smoother,
+                                    ..base.clone()
+                                };
+                                configs.push((o, *k));
+                            }
+                        }
+                    }
+                }
+                "final" => {
+                    let cand = |rs, extra| Knobs {
+                        rho_smoother: rs,
+                        rho_prolongator: 10,
+                        lanczos_from_level: 1,
+                        theta_decay: 0.5,
+                        coarse_extra: extra,
+                        ..k0
+                    };
+                    for theta in [0.02, 0.05, 0.08, 0.15] {
+                        for (smoother, sweeps, k) in [
+                            (Smoother::Chebyshev(2), 1, cand(0, 0)),
+                            (Smoother::Chebyshev(2), 1, cand(10, 0)),
+                            (Smoother::Jacobi, 1, cand(10, 1)),
+                            (Smoother::Jacobi, 1, cand(0, 1)),
+                            (Smoother::Jacobi, 1, cand(10, 0)),
+                            (Smoother::Jacobi, 2, cand(10, 0)),
+                        ] {
+                            let o = AmgOptions {
+                                strength_threshold: theta,
+                                smoother,
+                                presmooth: sweeps,
+                                postsmooth: sweeps,
+                                ..base.clone()
+                            };
+                            configs.push((o, k));
+                        }
+                    }
+                }
                 "coarse" => {
                     for coarse_size in [50, 100, 200, 400, 800] {
                         for smoother in [Smoother::Jacobi, Smoother::Chebyshev(2)] {
@@ -1556,7 +1662,7 @@ mod tests {
 
     fn bench_table(a: &Csr, b: &[f64], configs: &[(AmgOptions, Knobs)]) {
         eprintln!(
-            "{:>5} {:>12} {:>2} {:>5} {:>12} {:>7} {:>3} {:>6} {:>3} {:>6} {:>7} {:>7}  sizes",
+            "{:>5} {:>12} {:>2} {:>5} {:>18} {:>7} {:>3} {:>6} {:>3} {:>6} {:>7} {:>7}  sizes",
             "theta",
             "smoother",
             "nu",
@@ -1590,16 +1696,19 @@ mod tests {
                 assert!(relative_residual(a, b, &x) <= 1.01e-8);
             }
             eprintln!(
-                "{:>5.2} {:>12} {:>2} {:>5} {:>12} {:>7.1} {:>3} {:>6.3} {:>3} {:>6.2} {:>7.1} {:>7.1}  {:?}",
+                "{:>5.2} {:>12} {:>2} {:>5} {:>18} {:>7.1} {:>3} {:>6.3} {:>3} {:>6.2} {:>7.1} {:>7.1}  {:?}",
                 opts.strength_threshold,
                 format!("{:?}", opts.smoother),
                 opts.presmooth,
                 opts.coarse_size,
                 format!(
-                    "{}/{}/{}/{}",
+                    "{}/{}/{}/{}/{}/{}/{}",
                     if knobs.filter { "F" } else { "A" },
                     knobs.rho_smoother,
                     knobs.rho_prolongator,
+                    knobs.lanczos_from_level,
+                    knobs.theta_decay,
+                    knobs.coarse_extra,
                     knobs.cheb_lower
                 ),
                 setup,
