@@ -17,16 +17,15 @@
 //! the rigid velocity V + ω × (r − r_G) into the divergence and viscosity); after the pressure
 //! solve the force F^{n+1} at r* gives V^{n+1} = Vⁿ + Δt (g + F^{n+1}/M).
 //!
-//! **Force** (documented choice): the sum of the pairwise pressure forces of eq. (3) between fluid
-//! particles i and body particles j, taken as the reaction of the force on the fluid:
-//! F = Σ_i Σ_j m_i (D/(ρ n⁰)) (P_i + P_j) (r_j − r_i) W_ij / |r_j − r_i|², m_i = ρ l0², with
-//! P_j := P_i for the body's dummy particles as everywhere (see `operators`). This is exactly the
-//! momentum the fluid loses to the body, so fluid and body together conserve momentum. The moment
-//! about the centre of gravity sums (r_j − r_G) × F_ij.
+//! **Force** (documented choice): the pressure integrated over the body's wall layer,
+//! F = −Σ_j P_j n_j Δs_j, with P_j the solved pressure of wall particle j, n_j the outward normal
+//! of the outline there (the mean of the two edge normals at a corner) and Δs_j the length of
+//! outline the particle stands for; the moment about the centre of gravity is
+//! M_G = Σ_j (r_j − r_G) × (−P_j n_j Δs_j). The pairwise reaction of eq. (3) is not used: with the
+//! default local-minimum gradient (see `step`) a uniform pressure exerts no pair force, so the
+//! pairs carry only pressure differences and not the P·n·ds load on the wall.
 
-use crate::kernel::Reference;
 use crate::math::{Real, Vector};
-use crate::neighbors::Neighbors;
 use crate::particles::{Kind, Particles};
 
 /// A degree of freedom of a rigid body in the plane.
@@ -89,6 +88,10 @@ pub struct RigidBody {
     pub force: Vector,
     /// Last hydrodynamic moment about the centre of gravity (N·m/m).
     pub moment: Real,
+    /// Outward normal (body frame) and outline length of each wall particle, in creation order.
+    pub elements: Vec<(Vector, Real)>,
+    /// Stable id of the body's first wall particle; wall particle k has id `first_id + k`.
+    pub first_id: u32,
 }
 
 /// The corners of a wedge in its body frame (keel at the origin), counter-clockwise:
@@ -134,6 +137,34 @@ pub fn lay_outline(poly: &[Vector], l0: Real) -> Vec<Vector> {
         }
     }
     pts
+}
+
+/// The wall points of [`lay_outline`], each with its outward normal and the length of outline it
+/// stands for, for a counter-clockwise polygon.
+pub fn outline_elements(poly: &[Vector], l0: Real) -> Vec<(Vector, Vector, Real)> {
+    let n = poly.len();
+    let edge = |k: usize| {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        let t = b - a;
+        let segs = (t.norm() / l0).round().max(1.0);
+        let u = (1.0 / t.norm()) * t;
+        (a, t, Vector::new(u.y, -u.x), t.norm() / segs, segs as usize)
+    };
+    let mut out = Vec::new();
+    for k in 0..n {
+        let (a, t, normal, ds, segs) = edge(k);
+        let (_, _, prev_normal, prev_ds, _) = edge((k + n - 1) % n);
+        for i in 0..segs {
+            let q = a + (i as Real / segs as Real) * t;
+            if i == 0 {
+                let m = normal + prev_normal;
+                out.push((q, (1.0 / m.norm()) * m, 0.5 * (ds + prev_ds)));
+            } else {
+                out.push((q, normal, ds));
+            }
+        }
+    }
+    out
 }
 
 /// The polygon offset inward by `d` (each edge moved along its inward normal), for a convex
@@ -217,7 +248,10 @@ impl RigidBody {
 
     /// Adds the body's particles (wall layer on the outline, dummy layers inside) to `p`, with
     /// body index `id`.
-    pub fn add_particles(&self, p: &mut Particles, id: u32, l0: Real, layers: usize) {
+    pub fn add_particles(&mut self, p: &mut Particles, id: u32, l0: Real, layers: usize) {
+        let elements = outline_elements(&self.outline, l0);
+        self.first_id = p.len() as u32;
+        self.elements = elements.iter().map(|e| (e.1, e.2)).collect();
         let add = |pts: Vec<Vector>, kind: Kind, p: &mut Particles| {
             for q in pts {
                 p.push(self.to_world(q), kind, id);
@@ -226,7 +260,7 @@ impl RigidBody {
                 p.vel[i] = self.velocity_at(q);
             }
         };
-        add(lay_outline(&self.outline, l0), Kind::Wall, p);
+        add(elements.iter().map(|e| e.0).collect(), Kind::Wall, p);
         for k in 1..=layers {
             match offset_inward(&self.outline, k as Real * l0) {
                 Some(poly) => add(lay_outline(&poly, l0), Kind::Dummy, p),
@@ -305,44 +339,24 @@ pub fn place_particles(bodies: &[RigidBody], p: &mut Particles) {
     }
 }
 
-/// The pairwise pressure force and moment of the fluid on each body (see the module notes),
-/// from the neighbour lists and pressures at r*.
-pub fn pressure_forces(
-    bodies: &mut [RigidBody],
-    p: &Particles,
-    nb: &Neighbors,
-    r: &Reference,
-    rho: Real,
-) {
-    let m = rho * r.l0 * r.l0;
-    let c = m * r.grad_coef() / rho;
-    let mut f = vec![Vector::ZERO; bodies.len()];
-    let mut mo = vec![0.0; bodies.len()];
+/// The pressure force and moment of the fluid on each body, integrated over its wall layer
+/// (see the module notes).
+pub fn pressure_forces(bodies: &mut [RigidBody], p: &Particles) {
+    for b in bodies.iter_mut() {
+        b.force = Vector::ZERO;
+        b.moment = 0.0;
+    }
     // Serial, in particle order: a fixed summation order whatever the thread count.
     for i in 0..p.len() {
-        if p.kind[i] != Kind::Fluid {
+        let k = p.body[i];
+        if k == crate::particles::NO_BODY || p.kind[i] != Kind::Wall || p.p[i] == 0.0 {
             continue;
         }
-        for k in nb.range(i) {
-            let j = nb.j[k] as usize;
-            let b = p.body[j];
-            if b == crate::particles::NO_BODY {
-                continue;
-            }
-            let pj = if p.kind[j] == Kind::Dummy {
-                p.p[i]
-            } else {
-                p.p[j]
-            };
-            let d = nb.dr[k];
-            let fij = (c * (p.p[i] + pj) * nb.w[k] / d.norm2()) * d;
-            f[b as usize] += fij;
-            mo[b as usize] += (p.pos[j] - bodies[b as usize].x).cross(fij);
-        }
-    }
-    for (k, body) in bodies.iter_mut().enumerate() {
-        body.force = f[k];
-        body.moment = mo[k];
+        let b = &mut bodies[k as usize];
+        let (normal, ds) = b.elements[(p.id[i] - b.first_id) as usize];
+        let f = (-p.p[i] * ds) * normal.rotated(b.theta);
+        b.force += f;
+        b.moment += (p.pos[i] - b.x).cross(f);
     }
 }
 
@@ -389,8 +403,6 @@ pub struct Bodies {
     pub list: Vec<RigidBody>,
     /// Gravity vector (m/s²).
     pub gravity: Vector,
-    /// Fluid density (kg/m³).
-    pub rho: Real,
     /// Time at the start of the current step (s).
     pub t: Real,
 }
@@ -406,11 +418,11 @@ impl crate::step::Coupling for Bodies {
         place_particles(&self.list, p);
     }
 
-    fn pressure_solved(&mut self, p: &Particles, nb: &Neighbors, r: &Reference, dt: Real) {
+    fn pressure_solved(&mut self, p: &Particles, dt: Real) {
         if self.list.is_empty() {
             return;
         }
-        pressure_forces(&mut self.list, p, nb, r, self.rho);
+        pressure_forces(&mut self.list, p);
         let t = self.t + dt;
         for b in self.list.iter_mut() {
             b.advance_velocity(dt, t, self.gravity);
@@ -491,6 +503,8 @@ pub fn wedge_from_case(case: &crate::case::Case) -> Option<RigidBody> {
         sensors,
         force: Vector::ZERO,
         moment: 0.0,
+        elements: Vec::new(),
+        first_id: 0,
         outline,
     };
     if let Motion::Prescribed(table) = &body.motion {

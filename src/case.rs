@@ -256,6 +256,9 @@ pub struct PressureSpec {
     pub max_failures: usize,
     /// `clamp_negative`: set negative pressures to zero after the solve; default true.
     pub clamp_negative: bool,
+    /// `gradient`: "conservative" (eq. 3, (P_i + P_j)) or "local-minimum"
+    /// ((P_i + P_j − 2 P̂_i), P̂_i the local minimum); default "local-minimum" (see `step`).
+    pub gradient: String,
 }
 
 impl Default for PressureSpec {
@@ -267,6 +270,7 @@ impl Default for PressureSpec {
             max_iterations: 2000,
             max_failures: 5,
             clamp_negative: true,
+            gradient: "local-minimum".into(),
         }
     }
 }
@@ -559,6 +563,12 @@ impl Case {
             return Err(format!(
                 "pressure.solver must be one of cg-amg, cg-jacobi, bicgstab-jacobi, bicgstab-amg (got '{}')",
                 p.solver
+            ));
+        }
+        if !["conservative", "local-minimum"].contains(&p.gradient.as_str()) {
+            return Err(format!(
+                "pressure.gradient must be \"conservative\" or \"local-minimum\" (got '{}')",
+                p.gradient
             ));
         }
         if !(p.tolerance.is_finite() && p.tolerance > 0.0 && p.tolerance < 1.0) {

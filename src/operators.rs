@@ -95,9 +95,41 @@ pub fn laplacian(nb: &Neighbors, r: &Reference, phi: &[Real]) -> Vec<Real> {
 /// a repulsion from crowded neighbours, which keeps the particle distribution regular, and it
 /// is what makes the pair forces equal and opposite (momentum conservation).
 pub fn gradient(nb: &Neighbors, r: &Reference, phi: &[Real], kind: Option<&[Kind]>) -> Vec<Vector> {
+    gradient_offset(nb, r, phi, kind, None)
+}
+
+/// The local minimum P̂_i = min(φ_i, min_j φ_j) over particle i and its non-dummy neighbours.
+pub fn local_minimum(nb: &Neighbors, phi: &[Real], kind: &[Kind]) -> Vec<Real> {
+    per_particle(phi.len(), |i| {
+        let mut m = phi[i];
+        for k in nb.range(i) {
+            let j = nb.j[k] as usize;
+            if kind[j] != Kind::Dummy {
+                m = m.min(phi[j]);
+            }
+        }
+        m
+    })
+}
+
+/// Eq. (3) with a per-particle offset P̂_i subtracted from both pressures of each pair:
+/// ⟨∇φ⟩_i = (D/n⁰) Σ_{j≠i} (φ_j + φ_i − 2 P̂_i)/|r_j − r_i|² · (r_j − r_i) W(|r_j − r_i|).
+///
+/// With `offset = None` this is eq. (3) itself. With P̂_i the local minimum
+/// ([`local_minimum`]) the gradient of a linear field on a full lattice is unchanged, but the
+/// repulsion term 2(φ_i − P̂_i) Σ r_ij W/|r_ij|² scales with the local pressure *difference*
+/// instead of the pressure itself (see `step` for why that matters).
+pub fn gradient_offset(
+    nb: &Neighbors,
+    r: &Reference,
+    phi: &[Real],
+    kind: Option<&[Kind]>,
+    offset: Option<&[Real]>,
+) -> Vec<Vector> {
     let c = r.grad_coef();
     per_particle(phi.len(), |i| {
         let mut g = Vector::ZERO;
+        let base = phi[i] - offset.map_or(0.0, |o| 2.0 * o[i]);
         for k in nb.range(i) {
             let j = nb.j[k] as usize;
             let pj = match kind {
@@ -105,7 +137,7 @@ pub fn gradient(nb: &Neighbors, r: &Reference, phi: &[Real], kind: Option<&[Kind
                 _ => phi[j],
             };
             let d = nb.dr[k];
-            g += ((pj + phi[i]) * nb.w[k] / d.norm2()) * d;
+            g += ((pj + base) * nb.w[k] / d.norm2()) * d;
         }
         c * g
     })

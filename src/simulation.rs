@@ -141,10 +141,9 @@ impl Simulation {
         let mut bodies = Bodies {
             list: Vec::new(),
             gravity: Vector::new(0.0, -case.physics.gravity),
-            rho: case.physics.density,
             t: 0.0,
         };
-        if let Some(w) = wedge {
+        if let Some(mut w) = wedge {
             w.add_particles(&mut particles, 0, l0, boundary::dummy_layers(l0, rmax));
             bodies.list.push(w);
         }

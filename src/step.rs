@@ -76,12 +76,21 @@ pub struct StepStats {
     pub pinned: usize,
 }
 
+/// The form of the pressure gradient used in the correction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GradientForm {
+    /// Eq. (3): (P_i + P_j).
+    Conservative,
+    /// Eq. (3) with the local minimum subtracted: (P_i + P_j − 2 P̂_i).
+    LocalMinimum,
+}
+
 /// How rigid bodies take part in a step.
 pub trait Coupling {
     /// Moves the body particles rigidly by one step (the explicit part).
     fn move_bodies(&mut self, p: &mut Particles, dt: Real);
     /// Receives the pressure at r* (after step 6), to compute forces and update velocities.
-    fn pressure_solved(&mut self, p: &Particles, nb: &Neighbors, r: &Reference, dt: Real);
+    fn pressure_solved(&mut self, p: &Particles, dt: Real);
 }
 
 /// No bodies.
@@ -89,7 +98,7 @@ pub struct NoBodies;
 
 impl Coupling for NoBodies {
     fn move_bodies(&mut self, _: &mut Particles, _: Real) {}
-    fn pressure_solved(&mut self, _: &Particles, _: &Neighbors, _: &Reference, _: Real) {}
+    fn pressure_solved(&mut self, _: &Particles, _: Real) {}
 }
 
 /// The state advanced by [`Stepper::step`], apart from the particles themselves.
@@ -108,6 +117,7 @@ pub struct Stepper {
     tol: Real,
     max_iter: usize,
     clamp: bool,
+    gradient: GradientForm,
     collision: Collision,
     reorder_every: usize,
     /// Accumulated phase timings.
@@ -157,6 +167,11 @@ impl Stepper {
             tol: case.pressure.tolerance,
             max_iter: case.pressure.max_iterations,
             clamp: case.pressure.clamp_negative,
+            gradient: if case.pressure.gradient == "local-minimum" {
+                GradientForm::LocalMinimum
+            } else {
+                GradientForm::Conservative
+            },
             collision: Collision {
                 distance: case.collision.distance * l0,
                 wall_distance: case.collision.wall_distance * l0,
@@ -266,10 +281,13 @@ impl Stepper {
         }
         lap(&mut self.timings.rest);
 
-        bodies.pressure_solved(p, nb, &r, dt);
-
         // 7. Pressure-gradient correction at r*.
-        let grad = operators::gradient(nb, &r, &p.p, Some(&p.kind));
+        let offset = match self.gradient {
+            GradientForm::Conservative => vec![0.0; p.len()],
+            GradientForm::LocalMinimum => operators::local_minimum(nb, &p.p, &p.kind),
+        };
+        let grad = operators::gradient_offset(nb, &r, &p.p, Some(&p.kind), Some(&offset));
+        bodies.pressure_solved(p, dt);
         lap(&mut self.timings.operators);
         let c = dt / rho;
         p.vel

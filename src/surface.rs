@@ -8,6 +8,12 @@
 //! lost a fifth of its support: it is a splash or a particle at a thin sheet, where F can be small
 //! by accident (neighbours on two opposite sides) while no pressure can be supported. Dummy
 //! particles are never surface particles.
+//!
+//! Post-filter (documented choice): a particle whose number density is at least n⁰ is never a
+//! surface particle, whatever its F. A compressed particle is inside the fluid; but when the
+//! fluid crowds on one side of it — a wall particle at the spray root of an entering wedge, where
+//! the fluid is squeezed against the body — F is large. Without this filter those wall particles
+//! got P = 0 exactly where the impact pressure peaks, and fluid piled up against them.
 
 use crate::kernel::Reference;
 use crate::math::{Real, Vector};
@@ -31,7 +37,11 @@ impl SurfaceDetector {
         (0..kind.len())
             .into_par_iter()
             .with_min_len(1024)
-            .map(|i| kind[i] != Kind::Dummy && (n[i] < nmin || f[i].norm() > alpha))
+            .map(|i| {
+                kind[i] != Kind::Dummy
+                    && (n[i] < nmin
+                        || ((kind[i] == Kind::Fluid || n[i] < r.n0) && f[i].norm() > alpha))
+            })
             .collect()
     }
 }

@@ -191,13 +191,15 @@ fn tilt_raises_left_pressure_and_wets_left_first() {
 }
 
 /// The paper's third finding: the wedge decelerates faster with tilt. This check FAILS at
-/// present and is not run by default: at l0 = 0.01 m fluid particles cross the wall layer of the
-/// flat (10°) side of the 20° wedge within the first milliseconds (35 of them inside the body
-/// after 25 ms), which removes their pressure force, so the tilted wedges keep more speed than
-/// the symmetric one (measured v at 20 ms: 2.84, 2.96, 2.94 m/s for 0°, 10°, 20°). Run it with
-/// `cargo test --release -- --ignored` to check a fix.
+/// present and is not run by default. Measured at l0 = 0.01 m, 20 ms after entry: v = 2.853,
+/// 2.941 and 2.825 m/s for tilts 0°, 10° and 20° (the 20° wedge slows most, but the 10° wedge
+/// less than the symmetric one). The vertical force is low at this resolution (43% below
+/// generalized Wagner at constant velocity, see docs/validation.md): the fluid at the spray root
+/// is flagged free surface (P = 0) and crowds to half the particle spacing against the body, so
+/// the pressure peak at the spray root is lost. Run it with `cargo test --release -- --ignored`
+/// to check a fix.
 #[test]
-#[ignore = "fails: fluid penetrates the flat side of the tilted wedge (see docs/validation.md)"]
+#[ignore = "fails: the 10 deg wedge decelerates less than the symmetric one (see docs/validation.md)"]
 fn tilt_decelerates_faster() {
     let out = tilt_runs();
     assert!(

@@ -142,10 +142,10 @@ impl Default for Knobs {
         Knobs {
             filter: true,
             rho_smoother: 0,
-            rho_prolongator: 0,
+            rho_prolongator: 10,
             cheb_lower: 0.3,
-            lanczos_from_level: 0,
-            theta_decay: 1.0,
+            lanczos_from_level: 1,
+            theta_decay: 0.5,
             coarse_extra: 0,
         }
     }
@@ -1193,23 +1193,43 @@ mod tests {
     /// `w(r) = re/(0.85 r + 0.15 re) − 1`, `re = 2.1`; the top row is Dirichlet (eliminated,
     /// only adding to the diagonal), the other sides Neumann.
     fn lattice(n: usize) -> Csr {
+        particles(n, 0.0)
+    }
+
+    /// Like [`lattice`], with every particle displaced by a deterministic pseudo-random offset
+    /// of up to `jitter` (in lattice units) in each direction: an irregular particle cloud.
+    fn particles(n: usize, jitter: f64) -> Csr {
         let re: f64 = 2.1;
         let w = |r: f64| re / (0.85 * r + 0.15 * re) - 1.0;
         let rows = n - 1; // unknown rows y = 0..n-2
         let id = |x: usize, y: usize| y * n + x;
+        let pos = |x: usize, y: usize| {
+            let h = ((y * n + x) as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            let h = (h ^ (h >> 31)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            let u = ((h >> 11) & 0xFFFFF) as f64 / 1048576.0 - 0.5;
+            let v = ((h >> 32) & 0xFFFFF) as f64 / 1048576.0 - 0.5;
+            (x as f64 + 2.0 * jitter * u, y as f64 + 2.0 * jitter * v)
+        };
         let mut a = Csr::with_capacity(rows * n, rows * n, rows * n * 13);
         for y in 0..rows {
             for x in 0..n {
                 let mut entries: Vec<(u32, f64)> = Vec::new();
                 let mut diag = 0.0;
+                let (px, py) = pos(x, y);
                 for dy in -2i64..=2 {
                     for dx in -2i64..=2 {
-                        let r = ((dx * dx + dy * dy) as f64).sqrt();
-                        if r == 0.0 || r >= re {
+                        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                        if (dx, dy) == (0, 0)
+                            || nx < 0
+                            || ny < 0
+                            || nx >= n as i64
+                            || ny >= n as i64
+                        {
                             continue;
                         }
-                        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
-                        if nx < 0 || ny < 0 || nx >= n as i64 || ny >= n as i64 {
+                        let (qx, qy) = pos(nx as usize, ny as usize);
+                        let r = ((px - qx).powi(2) + (py - qy).powi(2)).sqrt();
+                        if r >= re {
                             continue;
                         }
                         let wij = w(r);
@@ -1526,10 +1546,18 @@ mod tests {
                 .and_then(|s| s.parse().ok())
                 .unwrap_or(350);
             let study = std::env::var("AMG_BENCH").unwrap_or_default();
-            let a = lattice(n);
+            let jitter: f64 = std::env::var("AMG_BENCH_JITTER")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(0.0);
+            let a = if std::env::var("AMG_BENCH_MATRIX").as_deref() == Ok("poisson5") {
+                poisson5(n)
+            } else {
+                particles(n, jitter)
+            };
             let b = lcg_vector(a.nrows, 11);
             eprintln!(
-                "particle lattice {n}x{n}: {} unknowns, {} nnz, {} threads",
+                "particle lattice {n}x{n}, jitter {jitter}: {} unknowns, {} nnz, {} threads",
                 a.nrows,
                 a.nnz(),
                 rayon::current_num_threads()
@@ -1564,63 +1592,45 @@ mod tests {
                     }
                 }
                 "quality" => {
-                    let mut ks = Vec::new();
-                    for (rs, rp, from) in
-                        [(0, 0, 0), (10, 10, 1), (10, 0, 1), (0, 10, 1), (10, 10, 0)]
-                    {
+                    for theta in [0.03, 0.05, 0.08] {
                         for theta_decay in [1.0, 0.5] {
-                            for coarse_extra in [0, 1] {
-                                ks.push(Knobs {
-                                    rho_smoother: rs,
-                                    rho_prolongator: rp,
-                                    lanczos_from_level: from,
-                                    theta_decay,
-                                    coarse_extra,
-                                    ..k0
-                                });
-                            }
-                        }
-                    }
-                    for coarse_size in [50, 400] {
-                        for smoother in [Smoother::Jacobi, Smoother::Chebyshev(2)] {
-                            for k in &ks {
+                            for smoother in [Smoother::Jacobi, Smoother::Chebyshev(2)] {
                                 let o = AmgOptions {
-                                    coarse_size,
+                                    strength_threshold: theta,
                                     smoother,
                                     ..base.clone()
                                 };
-                                configs.push((o, *k));
+                                configs.push((o, Knobs { theta_decay, ..k0 }));
                             }
                         }
                     }
                 }
                 "final" => {
-                    let cand = |rs, extra| Knobs {
-                        rho_smoother: rs,
-                        rho_prolongator: 10,
-                        lanczos_from_level: 1,
-                        theta_decay: 0.5,
-                        coarse_extra: extra,
+                    let k1 = Knobs {
+                        theta_decay: 1.0,
                         ..k0
                     };
-                    for theta in [0.02, 0.05, 0.08, 0.15] {
-                        for (smoother, sweeps, k) in [
-                            (Smoother::Chebyshev(2), 1, cand(0, 0)),
-                            (Smoother::Chebyshev(2), 1, cand(10, 0)),
-                            (Smoother::Jacobi, 1, cand(10, 1)),
-                            (Smoother::Jacobi, 1, cand(0, 1)),
-                            (Smoother::Jacobi, 1, cand(10, 0)),
-                            (Smoother::Jacobi, 2, cand(10, 0)),
-                        ] {
-                            let o = AmgOptions {
-                                strength_threshold: theta,
-                                smoother,
-                                presmooth: sweeps,
-                                postsmooth: sweeps,
-                                ..base.clone()
-                            };
-                            configs.push((o, k));
-                        }
+                    for (smoother, omega, extra) in [
+                        (Smoother::Chebyshev(2), 2.0 / 3.0, 0),
+                        (Smoother::Jacobi, 2.0 / 3.0, 0),
+                        (Smoother::Jacobi, 2.0 / 3.0, 1),
+                        (Smoother::Jacobi, 0.8, 0),
+                        (Smoother::Jacobi, 0.8, 1),
+                        (Smoother::Jacobi, 0.9, 1),
+                    ] {
+                        let o = AmgOptions {
+                            strength_threshold: 0.05,
+                            smoother,
+                            smoother_omega: omega,
+                            ..base.clone()
+                        };
+                        configs.push((
+                            o,
+                            Knobs {
+                                coarse_extra: extra,
+                                ..k1
+                            },
+                        ));
                     }
                 }
                 "coarse" => {
@@ -1661,10 +1671,15 @@ mod tests {
     }
 
     fn bench_table(a: &Csr, b: &[f64], configs: &[(AmgOptions, Knobs)]) {
+        let reps: usize = std::env::var("AMG_BENCH_REPS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(5);
         eprintln!(
-            "{:>5} {:>12} {:>2} {:>5} {:>18} {:>7} {:>3} {:>6} {:>3} {:>6} {:>7} {:>7}  sizes",
+            "{:>5} {:>12} {:>4} {:>2} {:>5} {:>18} {:>7} {:>3} {:>6} {:>3} {:>6} {:>7} {:>7}  sizes",
             "theta",
             "smoother",
+            "omega",
             "nu",
             "csize",
             "knobs",
@@ -1679,7 +1694,7 @@ mod tests {
         for (opts, knobs) in configs {
             let mut setup = f64::INFINITY;
             let mut amg = None;
-            for _ in 0..5 {
+            for _ in 0..reps {
                 let t0 = Instant::now();
                 let h = Amg::build(a, opts, *knobs);
                 setup = setup.min(t0.elapsed().as_secs_f64() * 1e3);
@@ -1688,7 +1703,7 @@ mod tests {
             let amg = amg.unwrap();
             let mut solve = f64::INFINITY;
             let mut iters = 0;
-            for _ in 0..3 {
+            for _ in 0..reps.div_ceil(2) {
                 let t0 = Instant::now();
                 let (x, it) = pcg(a, b, &amg, 1e-8, 500);
                 solve = solve.min(t0.elapsed().as_secs_f64() * 1e3);
@@ -1696,9 +1711,10 @@ mod tests {
                 assert!(relative_residual(a, b, &x) <= 1.01e-8);
             }
             eprintln!(
-                "{:>5.2} {:>12} {:>2} {:>5} {:>18} {:>7.1} {:>3} {:>6.3} {:>3} {:>6.2} {:>7.1} {:>7.1}  {:?}",
+                "{:>5.2} {:>12} {:>4.2} {:>2} {:>5} {:>18} {:>7.1} {:>3} {:>6.3} {:>3} {:>6.2} {:>7.1} {:>7.1}  {:?}",
                 opts.strength_threshold,
                 format!("{:?}", opts.smoother),
+                opts.smoother_omega,
                 opts.presmooth,
                 opts.coarse_size,
                 format!(
@@ -1784,6 +1800,31 @@ mod profile {
             }
             let mut z = vec![0.0; a.nrows];
             t("apply", || amg.apply(&x, &mut z));
+            {
+                let lev = &amg.levels[0];
+                let tr = lev.transfer.as_ref().unwrap();
+                let n = a.nrows;
+                let (mut xx, mut tt, mut ss) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+                let mut bc = vec![0.0; tr.p.ncols];
+                let hi = lev.rho;
+                t("cheb pre (zero)", || {
+                    chebyshev(&lev.a, &lev.inv_diag, 0.3 * hi, hi, 2, &x, &mut xx, &mut tt, &mut ss, true)
+                });
+                t("cheb post", || {
+                    chebyshev(&lev.a, &lev.inv_diag, 0.3 * hi, hi, 2, &x, &mut xx, &mut tt, &mut ss, false)
+                });
+                t("jacobi post", || jacobi(&lev.a, &lev.inv_diag, 0.6, &x, &mut xx, &mut tt, false));
+                t("residual", || residual(&lev.a, &x, &xx, &mut tt));
+                t("restrict", || tr.r.matvec(&tt, &mut bc));
+                t("prolong", || prolong_add(&tr.p, &bc, &mut xx));
+                let mut work = amg.alloc_work();
+                let (w1, rest) = work[1..].split_first_mut().unwrap();
+                t("vcycle levels>=1", || {
+                    amg.vcycle(1, &bc, &mut w1.x, &mut w1.t, &mut w1.s, rest)
+                });
+                t("dot", || dot(&x, &tt));
+                t("axpy", || crate::pressure::csr::axpy(0.5, &x, &mut tt));
+            }
             for (l, lev) in amg.levels.iter().enumerate() {
                 let n = lev.a.nrows as f64;
                 eprintln!(
