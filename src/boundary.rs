@@ -87,3 +87,43 @@ mod tests {
         }
     }
 }
+
+/// Keeps fluid particles inside the tank: a fluid particle found beyond an inner wall face
+/// (x < 0 or x > width below the wall top, or y < 0) is reflected back across the face and
+/// loses the velocity component that carried it out. (Reflection rather than projection onto
+/// the face, so that two particles past a corner never land on the same point.) Returns how many particles were corrected.
+///
+/// The paper is silent on wall penetration. The wall layer repels fluid through its pressure
+/// and the collision model, but a surge that hits a wall can be flagged free surface there
+/// (P = 0) and thin, fast sheets can cross the wall layer within one step; once among the
+/// dummy particles a fluid particle is crushed and kicked out of the domain. The inner faces
+/// of a tank are known exactly, so this last guard is geometric. Fluid resting against a wall
+/// sits l0/2 from the face and is never touched.
+pub fn keep_inside_tank(p: &mut Particles, width: Real, height: Real) -> usize {
+    let mut n = 0;
+    for i in 0..p.len() {
+        if p.kind[i] != Kind::Fluid {
+            continue;
+        }
+        let (x, u) = (&mut p.pos[i], &mut p.vel[i]);
+        let mut hit = false;
+        if x.y < 0.0 {
+            x.y = -x.y;
+            u.y = u.y.max(0.0);
+            hit = true;
+        }
+        if x.y <= height {
+            if x.x < 0.0 {
+                x.x = -x.x;
+                u.x = u.x.max(0.0);
+                hit = true;
+            } else if x.x > width {
+                x.x = 2.0 * width - x.x;
+                u.x = u.x.min(0.0);
+                hit = true;
+            }
+        }
+        n += hit as usize;
+    }
+    n
+}

@@ -172,7 +172,8 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
                         }
                         let d = pos[j as usize] - pi;
                         let d2 = d.norm2();
-                        if d2 < rmax2 {
+                        // A coincident pair (d = 0) has no direction: it is left out.
+                        if d2 < rmax2 && d2 > 0.0 {
                             let r = d2.sqrt();
                             js.push(j);
                             drs.push(d);

@@ -98,6 +98,16 @@ pub fn gradient(nb: &Neighbors, r: &Reference, phi: &[Real], kind: Option<&[Kind
     gradient_offset(nb, r, phi, kind, None)
 }
 
+/// Pairs closer than this many l0 use this distance in the 1/|r_ij|² of the gradient.
+///
+/// The paper is silent here. Two particles that come much closer than l0 (a surge hitting a
+/// wall, a jet meeting the body) make 1/|r_ij|² blow up, and one step later the pair is kicked
+/// apart at hundreds of m/s (measured: the dam break at l0 = 0.002 m and the wedge at
+/// l0 = 0.005 m both stopped that way). Below 0.5 l0, the collision distance, the collision
+/// model is what separates such pairs; the gradient's pair force is capped at its value at
+/// 0.5 l0. Pairs at the lattice distance (l0 and more) are untouched.
+pub const GRADIENT_MIN_DISTANCE: Real = 0.5;
+
 /// The local minimum P̂_i = min(φ_i, min_j φ_j) over particle i and its non-dummy neighbours.
 pub fn local_minimum(nb: &Neighbors, phi: &[Real], kind: &[Kind]) -> Vec<Real> {
     per_particle(phi.len(), |i| {
@@ -127,6 +137,7 @@ pub fn gradient_offset(
     offset: Option<&[Real]>,
 ) -> Vec<Vector> {
     let c = r.grad_coef();
+    let floor2 = (GRADIENT_MIN_DISTANCE * r.l0).powi(2);
     per_particle(phi.len(), |i| {
         let mut g = Vector::ZERO;
         let base = phi[i] - offset.map_or(0.0, |o| 2.0 * o[i]);
@@ -137,7 +148,7 @@ pub fn gradient_offset(
                 _ => phi[j],
             };
             let d = nb.dr[k];
-            g += ((pj + base) * nb.w[k] / d.norm2()) * d;
+            g += ((pj + base) * nb.w[k] / d.norm2().max(floor2)) * d;
         }
         c * g
     })

@@ -33,6 +33,8 @@ pub struct Simulation {
     pub sensor_peaks: Vec<(Real, Real)>,
     /// Pressure solves that did not reach the tolerance, in all.
     pub ppe_failures: usize,
+    /// Fluid particles put back inside the tank, in all (see `boundary::keep_inside_tank`).
+    pub wall_corrections: usize,
     failures_in_row: usize,
 }
 
@@ -66,6 +68,8 @@ pub struct Summary {
     pub ppe_iterations_mean: f64,
     /// Pressure solves that did not reach the tolerance.
     pub ppe_failures: usize,
+    /// Fluid particles put back inside the tank by the wall guard.
+    pub wall_corrections: usize,
     /// Frames written.
     pub frames: usize,
     /// Operator constants.
@@ -160,6 +164,7 @@ impl Simulation {
             v_entry: None,
             sensor_peaks: vec![(0.0, 0.0); nsensors],
             ppe_failures: 0,
+            wall_corrections: 0,
             failures_in_row: 0,
         }
     }
@@ -185,6 +190,11 @@ impl Simulation {
             .step(&mut self.particles, dt, &mut self.bodies)?;
         self.t += dt;
         self.last = st;
+        self.wall_corrections += boundary::keep_inside_tank(
+            &mut self.particles,
+            self.case.tank.width,
+            self.case.tank.height,
+        );
         if !self.bodies.list.is_empty() {
             // The body pose is X^{n+1}, its velocity V^{n+1}: put its particles there.
             body::place_particles(&self.bodies.list, &mut self.particles);
@@ -447,6 +457,7 @@ impl Simulation {
             },
             ppe_iterations_mean: self.stepper.ppe_iterations_total as f64 / steps,
             ppe_failures: self.ppe_failures,
+            wall_corrections: self.wall_corrections,
             frames,
             reference: self.stepper.reference,
             t_entry: self.t_entry,

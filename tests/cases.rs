@@ -102,6 +102,11 @@ fn still_water_stays_hydrostatic() {
     assert!(e_bottom < 0.03, "bottom pressure error {e_bottom}");
     assert!(rms < 0.05, "RMS pressure error {rms}");
     assert_eq!(escaped, 0, "fluid particles outside the tank");
+    // The walls held by themselves: the geometric guard never had to act.
+    assert_eq!(
+        sim.wall_corrections, 0,
+        "fluid particles put back by the wall guard"
+    );
     assert!(dy_max < l0, "free surface moved {dy_max} m");
 }
 
@@ -169,4 +174,50 @@ fn dam_break_front_follows_experiment() {
         "Koshizuka & Oka: mean {mean}, max {max}"
     );
     assert_eq!(crossed, 0, "fluid particles crossed a wall");
+    println!(
+        "dam break: {} fluid particles put back by the wall guard",
+        sim.wall_corrections
+    );
+    assert_eq!(
+        sim.wall_corrections, 0,
+        "fluid particles reached a wall face"
+    );
+}
+
+/// The same case gives bit-identical results run after run and for any thread count: every
+/// reduction is summed in a fixed order.
+#[test]
+fn results_are_identical_for_any_thread_count() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let case = preset(
+                "dambreak",
+                Overrides {
+                    l0: Some(0.146 / 20.0),
+                    dt: Some(0.0005),
+                    end_time: Some(0.05),
+                },
+            );
+            let mut sim = Simulation::new(case);
+            let mut rows = Vec::new();
+            for _ in 0..60 {
+                sim.step().unwrap();
+                rows.push(sim.row().iter().map(|v| v.to_bits()).collect::<Vec<u64>>());
+            }
+            let state: Vec<u64> = sim
+                .particles
+                .pos
+                .iter()
+                .flat_map(|q| [q.x.to_bits(), q.y.to_bits()])
+                .collect();
+            (rows, state)
+        })
+    };
+    let (a, b, c) = (run(1), run(2), run(2));
+    assert!(a == b, "1 and 2 threads differ");
+    assert!(b == c, "two runs with 2 threads differ");
 }
