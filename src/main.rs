@@ -69,6 +69,38 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Redraw the plots and snapshots of an output directory into DIR/plots (no rerun).
+    Plot {
+        /// Output directory of a run.
+        dir: PathBuf,
+        /// Snapshot times after entry (ms), comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [5.0, 10.0, 15.0, 20.0])]
+        times: Vec<f64>,
+        /// Length of the enlarged velocity window after entry (s).
+        #[arg(long, default_value_t = 0.035)]
+        window: f64,
+    },
+    /// Overlay one series.csv column of several runs against time (after entry when known).
+    Compare {
+        /// Output directories of the runs.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output PNG.
+        #[arg(long, default_value = "compare.png")]
+        out: PathBuf,
+        /// Column to plot (default: -body_vy for body runs, else max_speed).
+        #[arg(long)]
+        column: Option<String>,
+        /// CSV to overlay: header row, first column time (s), second the value in plotted units.
+        #[arg(long)]
+        reference: Option<PathBuf>,
+        /// Overlay Wagner and generalized-Wagner forces F = C rho V^3 t (with --column force_y).
+        #[arg(long)]
+        theory: bool,
+        /// Show only the first WINDOW seconds (after entry when known).
+        #[arg(long)]
+        window: Option<f64>,
+    },
 }
 
 fn threads(n: Option<usize>) -> Result<(), String> {
@@ -82,6 +114,11 @@ fn threads(n: Option<usize>) -> Result<(), String> {
             .map_err(|e| format!("cannot start {n} threads: {e}"))?;
     }
     Ok(())
+}
+
+/// Whether `x` is a finite positive number.
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
 }
 
 fn main() -> ExitCode {
@@ -137,6 +174,14 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                         s.ppe_iterations_mean,
                         out.display()
                     );
+                    match mps::plot::plot_run(&out) {
+                        Ok(files) => eprintln!(
+                            "mps: {} plots in {}",
+                            files.len(),
+                            out.join("plots").display()
+                        ),
+                        Err(e) => eprintln!("warning: plotting failed: {e}"),
+                    }
                     Ok(())
                 }
                 Err(e) if e.starts_with("output directory") => Err((2, e)),
@@ -200,6 +245,42 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                     r.ppe_iterations, r.peak_memory_mb
                 );
             }
+            Ok(())
+        }
+        Command::Plot { dir, times, window } => {
+            if !positive(window) || times.iter().any(|t| !t.is_finite()) {
+                return Err(bad("--window must be positive and --times finite".into()));
+            }
+            let opts = mps::plot::PlotOptions {
+                window,
+                snapshot_times: times.iter().map(|ms| ms * 1e-3).collect(),
+                ..Default::default()
+            };
+            for f in mps::plot::plot_run_with(&dir, &opts).map_err(bad)? {
+                println!("{}", f.display());
+            }
+            Ok(())
+        }
+        Command::Compare {
+            dirs,
+            out,
+            column,
+            reference,
+            theory,
+            window,
+        } => {
+            if window.is_some_and(|w| !positive(w)) {
+                return Err(bad("--window must be positive".into()));
+            }
+            let opts = mps::plot::CompareOptions {
+                out,
+                column,
+                reference,
+                theory,
+                window,
+            };
+            let f = mps::plot::compare(&dirs, &opts).map_err(bad)?;
+            println!("{}", f.display());
             Ok(())
         }
     }
