@@ -126,86 +126,109 @@ impl CellGrid {
         cy * self.nx + cx
     }
 
-    /// Calls `f(j)` for every particle in the 3×3 block of cells around `p`.
+    /// Calls `f(j, r_j)` for every particle j in the 3×3 block of cells around `p`, with its
+    /// position read from `spos`, the positions in cell order.
     #[inline]
-    pub fn for_each_near(&self, p: Vector, mut f: impl FnMut(u32)) {
+    pub fn for_each_near(&self, p: Vector, spos: &[Vector], mut f: impl FnMut(u32, Vector)) {
         let (cx, cy) = self.cell_xy(p);
         for y in cy.saturating_sub(1)..=(cy + 1).min(self.ny - 1) {
             let row = y * self.nx;
             let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
             // Cells x0..=x1 of one row are contiguous in `sorted`.
-            for &j in &self.sorted[self.start[row + x0]..self.start[row + x1 + 1]] {
-                f(j);
+            let (a, b) = (self.start[row + x0], self.start[row + x1 + 1]);
+            for (j, q) in self.sorted[a..b].iter().zip(&spos[a..b]) {
+                f(*j, *q);
             }
         }
     }
 }
 
 /// Builds the neighbour lists of all particles at their current positions.
+///
+/// Two parallel passes over the cells: the first counts each particle's neighbours, the second
+/// writes them straight into their final place (no per-chunk buffers to concatenate). The cell
+/// grid keeps a copy of the positions in cell order, so the inner loop reads memory
+/// contiguously whatever the particle order.
 pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, String> {
     let (re, rel) = (reference.re, reference.re_lap);
     let rmax = re.max(rel);
     let grid = CellGrid::build(&particles.pos, rmax)?;
     let pos = &particles.pos;
     let kind = &particles.kind;
+    let n = particles.len();
     let rmax2 = rmax * rmax;
-    type Chunk = (Vec<u32>, Vec<u32>, Vec<Vector>, Vec<Real>, Vec<Real>);
-    let chunks: Vec<Chunk> = (0..particles.len())
+    let spos: Vec<Vector> = grid.sorted.par_iter().map(|&j| pos[j as usize]).collect();
+    // A pair is kept when 0 < d² < r_max²: a coincident pair (d = 0) has no direction.
+    let keep = |d2: Real| d2 < rmax2 && d2 > 0.0;
+    let counts: Vec<usize> = (0..n)
         .into_par_iter()
-        .chunks(CHUNK)
-        .map(|idx| {
-            let mut counts = Vec::with_capacity(idx.len());
-            let cap = idx.len() * 16;
-            let (mut js, mut drs, mut ws, mut wls) = (
-                Vec::with_capacity(cap),
-                Vec::with_capacity(cap),
-                Vec::with_capacity(cap),
-                Vec::with_capacity(cap),
-            );
-            for i in idx {
-                let before = js.len();
-                if kind[i] != Kind::Dummy {
-                    let pi = pos[i];
-                    grid.for_each_near(pi, |j| {
-                        if j as usize == i {
-                            return;
-                        }
-                        let d = pos[j as usize] - pi;
-                        let d2 = d.norm2();
-                        // A coincident pair (d = 0) has no direction: it is left out.
-                        if d2 < rmax2 && d2 > 0.0 {
-                            let r = d2.sqrt();
-                            js.push(j);
-                            drs.push(d);
-                            ws.push(weight(r, re));
-                            wls.push(weight(r, rel));
-                        }
-                    });
-                }
-                counts.push((js.len() - before) as u32);
+        .with_min_len(CHUNK)
+        .map(|i| {
+            if kind[i] == Kind::Dummy {
+                return 0;
             }
-            (counts, js, drs, ws, wls)
+            let pi = pos[i];
+            let mut c = 0;
+            grid.for_each_near(pi, &spos, |_, pj| {
+                c += keep((pj - pi).norm2()) as usize;
+            });
+            c
         })
         .collect();
-    let total: usize = chunks.iter().map(|c| c.1.len()).sum();
-    let mut nb = Neighbors {
-        offsets: Vec::with_capacity(particles.len() + 1),
-        j: Vec::with_capacity(total),
-        dr: Vec::with_capacity(total),
-        w: Vec::with_capacity(total),
-        wl: Vec::with_capacity(total),
-    };
-    nb.offsets.push(0);
-    for (counts, js, drs, ws, wls) in chunks {
-        for c in counts {
-            let last = *nb.offsets.last().unwrap();
-            nb.offsets.push(last + c as usize);
-        }
-        nb.j.extend_from_slice(&js);
-        nb.dr.extend_from_slice(&drs);
-        nb.w.extend_from_slice(&ws);
-        nb.wl.extend_from_slice(&wls);
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0usize);
+    for c in &counts {
+        offsets.push(offsets.last().unwrap() + c);
     }
+    let total = offsets[n];
+    let mut nb = Neighbors {
+        offsets,
+        j: vec![0; total],
+        dr: vec![Vector::ZERO; total],
+        w: vec![0.0; total],
+        wl: vec![0.0; total],
+    };
+    // Cut the output arrays into one disjoint piece per chunk of particles.
+    let mut pieces = Vec::with_capacity(n / CHUNK + 1);
+    {
+        let (mut js, mut drs, mut ws, mut wls) =
+            (&mut nb.j[..], &mut nb.dr[..], &mut nb.w[..], &mut nb.wl[..]);
+        let mut first = 0;
+        while first < n {
+            let last = (first + CHUNK).min(n);
+            let len = nb.offsets[last] - nb.offsets[first];
+            let (a, ra) = std::mem::take(&mut js).split_at_mut(len);
+            let (b, rb) = std::mem::take(&mut drs).split_at_mut(len);
+            let (c, rc) = std::mem::take(&mut ws).split_at_mut(len);
+            let (d, rd) = std::mem::take(&mut wls).split_at_mut(len);
+            pieces.push((first..last, a, b, c, d));
+            (js, drs, ws, wls) = (ra, rb, rc, rd);
+            first = last;
+        }
+    }
+    pieces
+        .into_par_iter()
+        .for_each(|(range, js, drs, ws, wls)| {
+            let mut k = 0;
+            for i in range {
+                if kind[i] == Kind::Dummy {
+                    continue;
+                }
+                let pi = pos[i];
+                grid.for_each_near(pi, &spos, |j, pj| {
+                    let d = pj - pi;
+                    let d2 = d.norm2();
+                    if keep(d2) {
+                        let r = d2.sqrt();
+                        js[k] = j;
+                        drs[k] = d;
+                        ws[k] = weight(r, re);
+                        wls[k] = weight(r, rel);
+                        k += 1;
+                    }
+                });
+            }
+        });
     Ok(nb)
 }
 

@@ -2,11 +2,14 @@
 //!
 //! The fractional-step (SMAC-like) algorithm, from time level n to n + 1:
 //!
-//! 1. **Neighbours at rⁿ.** The cell-linked list is built at the positions of level n.
+//! 1. **Pairs at rⁿ.** The viscous term uses the neighbour pairs and weights found at r* of the
+//!    previous step (a fresh search on the first step). Since then particles moved only by the
+//!    pressure correction Δt u', a small fraction of l0; the viscous term is O(ν) (1e-6 m²/s
+//!    for water) and this saves one of the two neighbour searches per step.
 //! 2. **Explicit part.** For fluid particles, viscosity and gravity give
-//!    u* = uⁿ + Δt (ν ⟨∇²u⟩ⁿ + g), with the Laplacian eq. (7) evaluated at rⁿ from uⁿ (wall and
-//!    dummy particles enter with their own velocity: zero for the tank, the rigid-body velocity
-//!    for a body: no-slip), and r* = rⁿ + Δt u*.
+//!    u* = uⁿ + Δt (ν ⟨∇²u⟩ⁿ + g), with the Laplacian eq. (7) from uⁿ (wall and dummy particles
+//!    enter with their own velocity: zero for the tank, the rigid-body velocity for a body:
+//!    no-slip), and r* = rⁿ + Δt u*.
 //! 3. **Neighbours at r*.** The list is rebuilt at the predicted positions; everything below is
 //!    evaluated there.
 //! 4. **Number density and free surface.** ⟨n*⟩ by eq. (5); ⟨F⟩ by eq. (10); surface particles by
@@ -200,17 +203,15 @@ impl Stepper {
             clock = now;
         };
 
-        // Reorder by cell now and then, for memory locality.
-        if self.reorder_every > 0 && self.steps % self.reorder_every as u64 == 0 {
-            let perm = neighbors::cell_order(p, r.re.max(r.re_lap))?;
-            p.permute(&perm);
+        // 1. Pairs at rⁿ for the viscous term: the list built at r* of the previous step (the
+        //    same pairs, moved since by Δt u'), or a fresh search on the first step.
+        if self.nb.offsets.len() != p.len() + 1 {
+            self.nb = neighbors::build(p, &r)?;
+            lap(&mut self.timings.neighbors);
         }
-        // 1. Neighbours at rⁿ.
-        let nb = neighbors::build(p, &r)?;
-        lap(&mut self.timings.neighbors);
 
         // 2. Explicit viscosity and gravity: u*, r*.
-        let visc = operators::laplacian_vector(&nb, &r, &p.vel);
+        let visc = operators::laplacian_vector(&self.nb, &r, &p.vel);
         lap(&mut self.timings.operators);
         let (nu, g) = (self.nu, self.gravity);
         p.vel
@@ -227,7 +228,12 @@ impl Stepper {
         bodies.move_bodies(p, dt);
         lap(&mut self.timings.rest);
 
-        // 3. Neighbours at r*.
+        // 3. Neighbours at r*, after reordering particles by cell now and then (memory
+        //    locality).
+        if self.reorder_every > 0 && self.steps % self.reorder_every as u64 == 0 {
+            let perm = neighbors::cell_order(p, r.re.max(r.re_lap))?;
+            p.permute(&perm);
+        }
         self.nb = neighbors::build(p, &r)?;
         let nb = &self.nb;
         lap(&mut self.timings.neighbors);

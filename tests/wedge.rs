@@ -192,7 +192,7 @@ fn tilt_raises_left_pressure_and_wets_left_first() {
 
 /// The paper's third finding: the wedge decelerates faster with tilt. This check FAILS at
 /// present and is not run by default. Measured at l0 = 0.01 m, 20 ms after entry: v = 2.857,
-/// 2.970 and 2.784 m/s for tilts 0°, 10° and 20° (the 20° wedge slows most, but the 10° wedge
+/// 2.969 and 2.827 m/s for tilts 0°, 10° and 20° (the 20° wedge slows most, but the 10° wedge
 /// less than the symmetric one). The vertical force is low at this resolution (43% below
 /// generalized Wagner at constant velocity, see docs/validation.md): the fluid at the spray root
 /// is flagged free surface (P = 0) and crowds to half the particle spacing against the body, so
