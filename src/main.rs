@@ -163,6 +163,7 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                 out: out.clone(),
                 progress: true,
                 force,
+                ..Default::default()
             };
             match sim.run(&opts) {
                 Ok(s) => {

@@ -45,6 +45,42 @@ impl Series {
         })
     }
 
+    /// Reopens an existing series for appending after its first `rows` data rows (rows written
+    /// after a checkpoint are dropped). The kept part is rewritten atomically first.
+    pub fn resume(path: &Path, columns: &[String], rows: u64) -> std::io::Result<Self> {
+        let text = std::fs::read_to_string(path)?;
+        let mut kept = String::with_capacity(text.len());
+        let mut lines = text.lines();
+        let header = lines.next().unwrap_or_default();
+        if header != columns.join(",") {
+            return Err(std::io::Error::other(
+                "series.csv has other columns than the case",
+            ));
+        }
+        kept.push_str(header);
+        kept.push('\n');
+        for _ in 0..rows {
+            match lines.next() {
+                Some(l) => {
+                    kept.push_str(l);
+                    kept.push('\n');
+                }
+                None => {
+                    return Err(std::io::Error::other(
+                        "series.csv has fewer rows than the checkpoint",
+                    ));
+                }
+            }
+        }
+        write_atomic(path, kept.as_bytes())?;
+        let f = std::fs::OpenOptions::new().append(true).open(path)?;
+        Ok(Series {
+            out: BufWriter::new(f),
+            columns: columns.len(),
+            rows_since_flush: 0,
+        })
+    }
+
     /// Appends one row; values are written with full round-trip precision.
     pub fn row(&mut self, values: &[Real]) -> std::io::Result<()> {
         debug_assert_eq!(values.len(), self.columns);
@@ -186,6 +222,18 @@ impl FrameIndex {
         }
         pvd.push_str("</Collection>\n</VTKFile>\n");
         write_atomic(&self.dir.join("frames.pvd"), pvd.as_bytes())
+    }
+
+    /// An index continuing from frames already written (on resume).
+    pub fn with_entries(dir: &Path, entries: Vec<(Real, String)>) -> std::io::Result<Self> {
+        let mut f = FrameIndex::new(dir)?;
+        f.entries = entries;
+        Ok(f)
+    }
+
+    /// The frames written: (time, file name).
+    pub fn entries(&self) -> &[(Real, String)] {
+        &self.entries
     }
 
     /// Number of frames written.

@@ -3,6 +3,7 @@
 use crate::body::{self, Bodies};
 use crate::boundary;
 use crate::case::Case;
+use crate::checkpoint::{self, OutputState};
 use crate::math::{Real, Vector};
 use crate::output::{FrameIndex, Series, write_atomic};
 use crate::particles::{Kind, Particles};
@@ -43,10 +44,45 @@ pub struct Simulation {
 pub struct RunOptions {
     /// Output directory.
     pub out: PathBuf,
+    /// Write a checkpoint every this many steps (0: never; a checkpoint is always written when
+    /// the run is interrupted).
+    pub checkpoint_every: u64,
+    /// Set (by a signal handler) to ask the run to stop after the current step.
+    pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Show a progress line on the terminal (ignored when stderr is not a terminal).
     pub progress: bool,
     /// Overwrite an existing non-empty output directory.
     pub force: bool,
+}
+
+/// Why a run did not finish.
+#[derive(Clone, Debug)]
+pub enum RunError {
+    /// Bad input or an output directory that cannot be used (exit status 2).
+    Usage(String),
+    /// The run failed: blow-up, solver failure, I/O (exit status 3).
+    Failed(String),
+    /// Stopped by a signal after writing a checkpoint (exit status 130).
+    Interrupted(String),
+}
+
+impl RunError {
+    /// The process exit status for this outcome.
+    pub fn exit_status(&self) -> u8 {
+        match self {
+            RunError::Usage(_) => 2,
+            RunError::Failed(_) => 3,
+            RunError::Interrupted(_) => 130,
+        }
+    }
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Usage(m) | RunError::Failed(m) | RunError::Interrupted(m) => f.write_str(m),
+        }
+    }
 }
 
 /// What a finished run reports.
@@ -384,33 +420,95 @@ impl Simulation {
     /// Runs to the case's end time, writing `case.toml`, `series.csv`, `frames/` and
     /// `summary.json` into `opts.out`.
     pub fn run(&mut self, opts: &RunOptions) -> Result<Summary, String> {
+        self.run_with(opts).map_err(|e| e.to_string())
+    }
+
+    /// [`Simulation::run`] with the kind of failure kept apart.
+    pub fn run_with(&mut self, opts: &RunOptions) -> Result<Summary, RunError> {
         let out = &opts.out;
-        prepare_dir(out, opts.force)?;
-        let io = |e: std::io::Error| format!("cannot write to {}: {e}", out.display());
+        prepare_dir(out, opts.force).map_err(RunError::Usage)?;
+        let io =
+            |e: std::io::Error| RunError::Failed(format!("cannot write to {}: {e}", out.display()));
         write_atomic(&out.join("case.toml"), self.case.to_toml().as_bytes()).map_err(io)?;
-        let mut series = Series::create(&out.join("series.csv"), &self.columns()).map_err(io)?;
-        let mut frames = if self.case.output.frames {
+        let series = Series::create(&out.join("series.csv"), &self.columns()).map_err(io)?;
+        let frames = if self.case.output.frames {
             Some(FrameIndex::new(&out.join("frames")).map_err(io)?)
         } else {
             None
         };
+        let start = OutputState {
+            frames: Vec::new(),
+            next_frame: self.t,
+            series_rows: 0,
+        };
+        self.time_loop(opts, series, frames, start, true)
+    }
+
+    /// Resumes the run in output directory `dir` from its last checkpoint.
+    pub fn resume(opts: &RunOptions) -> Result<(Simulation, Summary), RunError> {
+        let out = &opts.out;
+        let path = out.join(checkpoint::FILE);
+        let bytes = std::fs::read(&path).map_err(|e| {
+            RunError::Usage(format!("cannot read checkpoint {}: {e}", path.display()))
+        })?;
+        let (mut sim, state) = checkpoint::decode(&bytes)
+            .map_err(|e| RunError::Usage(format!("{}: {e}", path.display())))?;
+        let io = |e: std::io::Error| {
+            RunError::Failed(format!("cannot resume in {}: {e}", out.display()))
+        };
+        let series = Series::resume(&out.join("series.csv"), &sim.columns(), state.series_rows)
+            .map_err(io)?;
+        let frames = if sim.case.output.frames {
+            Some(FrameIndex::with_entries(&out.join("frames"), state.frames.clone()).map_err(io)?)
+        } else {
+            None
+        };
+        let summary = sim.time_loop(opts, series, frames, state, false)?;
+        Ok((sim, summary))
+    }
+
+    /// The time loop shared by a fresh and a resumed run.
+    fn time_loop(
+        &mut self,
+        opts: &RunOptions,
+        mut series: Series,
+        mut frames: Option<FrameIndex>,
+        state: OutputState,
+        first_frame: bool,
+    ) -> Result<Summary, RunError> {
+        let out = &opts.out;
+        let io =
+            |e: std::io::Error| RunError::Failed(format!("cannot write to {}: {e}", out.display()));
         let dt = self.case.time.dt;
         let nsteps = ((self.case.time.end - self.t) / dt - 1e-9).ceil().max(0.0) as u64;
         let every = self.case.time.output_interval;
-        let mut next_frame = self.t;
+        let mut next_frame = state.next_frame;
+        let mut rows = state.series_rows;
         let mut progress = Progress::new(opts.progress, nsteps);
         let start = Instant::now();
         let mut result = Ok(());
-        if let Some(f) = frames.as_mut() {
-            f.write(self.t, &self.particles).map_err(io)?;
-            next_frame += every;
+        if first_frame {
+            if let Some(f) = frames.as_mut() {
+                f.write(self.t, &self.particles).map_err(io)?;
+                next_frame += every;
+            }
         }
+        let checkpoint =
+            |sim: &Simulation, frames: &Option<FrameIndex>, next_frame: Real, rows: u64| {
+                let st = OutputState {
+                    frames: frames.as_ref().map_or(Vec::new(), |f| f.entries().to_vec()),
+                    next_frame,
+                    series_rows: rows,
+                };
+                write_atomic(&out.join(checkpoint::FILE), &checkpoint::encode(sim, &st))
+            };
         for k in 0..nsteps {
             if let Err(e) = self.step() {
-                result = Err(e);
+                result = Err(RunError::Failed(e));
                 break;
             }
             series.row(&self.row()).map_err(io)?;
+            rows += 1;
             if let Some(f) = frames.as_mut() {
                 if self.t >= next_frame - 1e-9 * dt {
                     f.write(self.t, &self.particles).map_err(io)?;
@@ -418,10 +516,29 @@ impl Simulation {
                 }
             }
             progress.update(k + 1, self.t);
+            let interrupted = opts
+                .interrupt
+                .as_ref()
+                .is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst));
+            if interrupted
+                || (opts.checkpoint_every > 0 && self.stepper.steps % opts.checkpoint_every == 0)
+            {
+                series.flush().map_err(io)?;
+                checkpoint(self, &frames, next_frame, rows).map_err(io)?;
+            }
+            if interrupted {
+                result = Err(RunError::Interrupted(format!(
+                    "interrupted at t = {:.5} s (step {}); checkpoint written, continue with `mps resume {}`",
+                    self.t,
+                    self.stepper.steps,
+                    out.display()
+                )));
+                break;
+            }
         }
         progress.finish();
         series.flush().map_err(io)?;
-        if result.is_err() {
+        if matches!(result, Err(RunError::Failed(_))) {
             // Keep the last state for inspection.
             if let Some(f) = frames.as_mut() {
                 let _ = f.write(self.t, &self.particles);
@@ -434,6 +551,16 @@ impl Simulation {
         let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
         write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(io)?;
         result.map(|_| summary)
+    }
+
+    /// Consecutive non-converged pressure solves at the last step.
+    pub fn failures_in_row(&self) -> usize {
+        self.failures_in_row
+    }
+
+    /// Sets the count of consecutive non-converged solves (when resuming).
+    pub fn set_failures_in_row(&mut self, n: usize) {
+        self.failures_in_row = n;
     }
 
     /// The summary of the run so far.

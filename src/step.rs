@@ -112,6 +112,8 @@ pub struct Stepper {
     pub detector: SurfaceDetector,
     /// Neighbour lists at r* of the last step.
     pub nb: Neighbors,
+    /// The positions r* at which `nb` was built (kept so a checkpoint can rebuild `nb`).
+    pub pos_star: Vec<Vector>,
     solver: Box<dyn PressureSolver>,
     gravity: Vector,
     rho: Real,
@@ -162,6 +164,7 @@ impl Stepper {
                 density_threshold: case.surface.density_threshold,
             },
             nb: Neighbors::default(),
+            pos_star: Vec::new(),
             solver: make_solver(&case.pressure.solver),
             gravity: Vector::new(0.0, -case.physics.gravity),
             rho: case.physics.density,
@@ -235,6 +238,7 @@ impl Stepper {
             p.permute(&perm);
         }
         self.nb = neighbors::build(p, &r)?;
+        self.pos_star.clone_from(&p.pos);
         let nb = &self.nb;
         lap(&mut self.timings.neighbors);
 

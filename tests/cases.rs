@@ -221,3 +221,56 @@ fn results_are_identical_for_any_thread_count() {
     assert!(a == b, "1 and 2 threads differ");
     assert!(b == c, "two runs with 2 threads differ");
 }
+
+/// A run resumed from a checkpoint gives a `series.csv` and frames identical to the bit to an
+/// uninterrupted run: the wedge case, whose state includes a moving body.
+#[test]
+fn resumed_run_matches_uninterrupted_run() {
+    use mps::simulation::RunOptions;
+    let tmp = std::env::temp_dir().join(format!("mps-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let case = || {
+        let mut c = Case::load("wedge-constant-velocity").unwrap();
+        c.apply(&Overrides {
+            l0: Some(0.02),
+            dt: None,
+            end_time: Some(0.02),
+        })
+        .unwrap();
+        c.time.output_interval = 0.005;
+        c
+    };
+    let (a, b) = (tmp.join("a"), tmp.join("b"));
+    Simulation::new(case())
+        .run(&RunOptions {
+            out: a.clone(),
+            ..Default::default()
+        })
+        .unwrap();
+    // Same run with checkpoints every 15 steps: the last one is at step 30 of 40.
+    Simulation::new(case())
+        .run(&RunOptions {
+            out: b.clone(),
+            checkpoint_every: 15,
+            ..Default::default()
+        })
+        .unwrap();
+    // Spoil what came after the checkpoint, as a killed run would leave it, then resume.
+    let series = std::fs::read_to_string(b.join("series.csv")).unwrap();
+    std::fs::write(b.join("series.csv"), &series[..series.len() - 40]).unwrap();
+    let (sim, _) = Simulation::resume(&RunOptions {
+        out: b.clone(),
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(sim.stepper.steps, 40);
+    let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    assert!(
+        read(&a, "series.csv") == read(&b, "series.csv"),
+        "series.csv differs after resume"
+    );
+    for f in ["frames/frames.pvd", "frames/frame_00004.vtu"] {
+        assert!(read(&a, f) == read(&b, f), "{f} differs after resume");
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
