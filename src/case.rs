@@ -450,7 +450,8 @@ impl Case {
         Case::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
     }
 
-    /// Applies command-line overrides and checks the result again.
+    /// Applies command-line overrides and checks the result again, the memory estimate
+    /// included.
     pub fn apply(&mut self, o: &Overrides) -> Result<(), String> {
         if let Some(v) = o.l0 {
             self.particles.l0 = v;
@@ -461,7 +462,8 @@ impl Case {
         if let Some(v) = o.end_time {
             self.time.end = v;
         }
-        self.check()
+        self.check()?;
+        self.check_memory()
     }
 
     /// The case as TOML (what `case.toml` in an output directory holds).
@@ -637,6 +639,51 @@ impl Case {
 }
 
 impl Case {
+    /// An upper estimate of the particle count: fluid blocks, tank walls and the body.
+    pub fn estimated_particles(&self) -> f64 {
+        let l0 = self.particles.l0;
+        let fluid: f64 = self
+            .fluid
+            .iter()
+            .map(|b| (b.x[1] - b.x[0]) * (b.y[1] - b.y[0]))
+            .sum::<f64>()
+            / (l0 * l0);
+        let layers = (self.particles.re.max(self.particles.re_laplacian)).floor() + 1.0;
+        let walls =
+            layers * (self.tank.width + 2.0 * self.tank.height) / l0 + 4.0 * layers * layers;
+        let body = self
+            .body
+            .as_ref()
+            .map_or(0.0, |b| 4.0 * layers * b.breadth / l0);
+        fluid + walls + body
+    }
+
+    /// Refuses a case whose memory estimate exceeds the memory available on this machine
+    /// (MemAvailable of /proc/meminfo; skipped where that is unknown). The estimate is 4 kB per
+    /// particle: the measured peak is about 3 kB per particle at 125 000 particles.
+    pub fn check_memory(&self) -> Result<(), String> {
+        let need = self.estimated_particles() * 4096.0;
+        let avail = std::fs::read_to_string("/proc/meminfo").ok().and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("MemAvailable:"))
+                .and_then(|l| {
+                    l.split_whitespace()
+                        .nth(1)
+                        .and_then(|v| v.parse::<f64>().ok())
+                })
+        });
+        match avail {
+            Some(kb) if need > kb * 1024.0 => Err(format!(
+                "particles.l0 = {} needs about {:.0} particles and {:.1} GB, more than the {:.1} GB of memory available",
+                self.particles.l0,
+                self.estimated_particles(),
+                need / 1e9,
+                kb * 1024.0 / 1e9
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// The calm-surface level: the top of the highest fluid block (m).
     pub fn surface_level(&self) -> Real {
         self.fluid.iter().map(|b| b.y[1]).fold(0.0, Real::max)

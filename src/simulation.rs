@@ -673,3 +673,14 @@ impl Progress {
         }
     }
 }
+
+/// A flag that becomes true on SIGINT (Ctrl-C) or SIGTERM, for [`RunOptions::interrupt`]: the
+/// run then finishes its step, writes a checkpoint, flushes `series.csv` and stops.
+pub fn interrupt_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>, String> {
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, flag.clone())
+            .map_err(|e| format!("cannot install the signal handler: {e}"))?;
+    }
+    Ok(flag)
+}

@@ -1,0 +1,212 @@
+//! The command line refuses bad input before any work: a one-line message naming what is wrong,
+//! exit status 2, and no output directory left behind.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn mps() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mps"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mps-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn preset(name: &str) -> String {
+    let out = mps().args(["case", name]).output().unwrap();
+    assert!(out.status.success());
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// Each entry: a preset, a text replacement that breaks it, and what the message must name.
+const REFUSALS: &[(&str, &str, &str, &str)] = &[
+    (
+        "dambreak",
+        "[pressure]",
+        "[pressure]\nbogus = 1",
+        "pressure.bogus",
+    ),
+    (
+        "dambreak",
+        "front = true",
+        "front = \"yes\"",
+        "output.front",
+    ),
+    ("dambreak", "l0 = 0.002 ", "l0 = 0.0 ", "particles.l0"),
+    ("dambreak", "l0 = 0.002 ", "l0 = -0.002 ", "particles.l0"),
+    ("dambreak", "dt = 0.0002 ", "dt = -1.0 ", "time.dt"),
+    (
+        "dambreak",
+        "density = 1000.0",
+        "density = 0.0",
+        "physics.density",
+    ),
+    ("dambreak", "gamma = 0.01", "gamma = 1.5", "pressure.gamma"),
+    ("dambreak", "gamma = 0.01", "gamma = -0.1", "pressure.gamma"),
+    ("dambreak", "re = 2.1", "re = 0.5", "particles.re"),
+    ("dambreak", "end = 0.4 ", "end = 0.0001 ", "time.end"),
+    ("dambreak", "x = [0.0, 0.146]", "x = [0.0, 0.9]", "fluid[0]"),
+    (
+        "dambreak",
+        "x = [0.0, 0.146]\ny = [0.0, 0.292]",
+        "x = [0.0, 0.146]\ny = [0.0, 0.292]\n\n[[fluid]]\nx = [0.1, 0.2]\ny = [0.1, 0.2]",
+        "overlaps",
+    ),
+    (
+        "dambreak",
+        "solver = \"cg-amg\"",
+        "solver = \"lu\"",
+        "pressure.solver",
+    ),
+    ("wedge-tilt0", "mass = 241.0", "mass = 0.0", "body.mass"),
+    ("wedge-tilt0", "x = 1.5 ", "x = 2.9 ", "body.x"),
+    (
+        "wedge-tilt0",
+        "distance = 0.10",
+        "distance = 0.9",
+        "body.sensor[1].distance",
+    ),
+    (
+        "wedge-tilt0",
+        "side = \"left\"",
+        "side = \"top\"",
+        "body.sensor[0].side",
+    ),
+    (
+        "wedge-tilt0",
+        "dofs = [\"y\"]",
+        "dofs = [\"z\"]",
+        "body.dofs",
+    ),
+    (
+        "wedge-tilt0",
+        "deadrise = 30.0",
+        "deadrise = 95.0",
+        "body.deadrise",
+    ),
+    (
+        "wedge-tilt0",
+        "\nl0 = 0.005\n",
+        "\nl0 = 0.00001\n",
+        "memory",
+    ),
+];
+
+#[test]
+fn bad_case_files_are_refused_naming_the_key() {
+    let dir = tmp("refusals");
+    for (k, (name, from, to, key)) in REFUSALS.iter().enumerate() {
+        let text = preset(name);
+        assert!(
+            text.contains(from),
+            "case {k}: preset {name} has no '{from}'"
+        );
+        let path = dir.join(format!("case{k}.toml"));
+        std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+        let out_dir = dir.join(format!("out{k}"));
+        let out = mps()
+            .args([
+                "run",
+                path.to_str().unwrap(),
+                "--out",
+                out_dir.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "case {k} ({key}): {err}");
+        assert_eq!(
+            err.trim_end().lines().count(),
+            1,
+            "case {k}: message is not one line: {err}"
+        );
+        assert!(
+            err.contains(key),
+            "case {k}: message does not name {key}: {err}"
+        );
+        assert!(
+            !out_dir.exists(),
+            "case {k}: an output directory was left behind"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn unknown_case_and_non_empty_output_directory_are_refused() {
+    let dir = tmp("misc");
+    let out = mps().args(["run", "no-such-case"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no-such-case"));
+    std::fs::write(dir.join("keep.txt"), "precious").unwrap();
+    let out = mps()
+        .args([
+            "run",
+            "dambreak",
+            "--l0",
+            "0.02",
+            "--end-time",
+            "0.001",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--force"));
+    assert_eq!(
+        std::fs::read_to_string(dir.join("keep.txt")).unwrap(),
+        "precious"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Random and truncated case files never make the program panic: each is either accepted or
+/// refused with status 2 and a one-line message. (A small deterministic fuzzer: every prefix of
+/// a preset, and presets with bytes replaced.)
+#[test]
+fn truncated_and_mangled_case_files_never_panic() {
+    let dir = tmp("fuzz");
+    let text = preset("wedge-tilt0");
+    let bytes = text.as_bytes();
+    let mut s: u64 = 7;
+    let mut variants: Vec<Vec<u8>> = (0..bytes.len())
+        .step_by(37)
+        .map(|n| bytes[..n].to_vec())
+        .collect();
+    for _ in 0..40 {
+        let mut v = bytes.to_vec();
+        for _ in 0..3 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let at = (s >> 33) as usize % v.len();
+            v[at] = b"=[]\"0.-e9x \n#,"[(s >> 20) as usize % 14];
+        }
+        variants.push(v);
+    }
+    for (k, v) in variants.iter().enumerate() {
+        let path = dir.join("case.toml");
+        std::fs::write(&path, v).unwrap();
+        // --end-time 0 is refused after parsing, so an accepted file does no work.
+        let out = mps()
+            .args([
+                "run",
+                path.to_str().unwrap(),
+                "--end-time",
+                "0",
+                "--out",
+                dir.join("o").to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "variant {k}: {err}");
+        assert!(!err.contains("panicked"), "variant {k}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "variant {k}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
