@@ -70,54 +70,82 @@ pub fn assemble(
     }
     let n = particle_of.len();
     let scale = -1.0 / r.lap_coef();
-    // Rows in parallel chunks, concatenated in order: the result does not depend on threads.
-    let rows: Vec<(Vec<usize>, Vec<u32>, Vec<f64>, Vec<f64>)> = particle_of
-        .par_chunks(1024)
-        .map(|chunk| {
-            let mut lens = Vec::with_capacity(chunk.len());
-            let mut cols = Vec::with_capacity(chunk.len() * 16);
-            let mut vals = Vec::with_capacity(chunk.len() * 16);
-            let mut rhs = Vec::with_capacity(chunk.len());
-            let mut row: Vec<(u32, f64)> = Vec::with_capacity(32);
-            for &ip in chunk {
-                let i = ip as usize;
-                row.clear();
-                let mut diag = 0.0;
-                for k in nb.range(i) {
+    // A neighbour enters row i when it is a fluid or wall particle with a non-zero weight; it
+    // adds to the diagonal, and it has a column when it is itself an unknown.
+    let enters = |j: usize, w: f64| w != 0.0 && kind[j] != Kind::Dummy;
+    // Pass 1: row lengths (the diagonal plus the unknown neighbours), in parallel.
+    let lens: Vec<usize> = particle_of
+        .par_iter()
+        .with_min_len(1024)
+        .map(|&ip| {
+            let i = ip as usize;
+            1 + nb
+                .range(i)
+                .filter(|&k| {
                     let j = nb.j[k] as usize;
-                    let w = nb.wl[k];
-                    if w == 0.0 || kind[j] == Kind::Dummy {
-                        continue;
-                    }
-                    diag += w;
-                    if unknown_of[j] != NOT_UNKNOWN {
-                        row.push((unknown_of[j], -w));
-                    }
-                }
-                row.push((unknown_of[i], diag));
-                row.sort_unstable_by_key(|e| e.0);
-                lens.push(row.len());
-                for &(c, v) in &row {
-                    cols.push(c);
-                    vals.push(v);
-                }
-                rhs.push(scale * source[i]);
-            }
-            (lens, cols, vals, rhs)
+                    enters(j, nb.wl[k]) && unknown_of[j] != NOT_UNKNOWN
+                })
+                .count()
         })
         .collect();
-    let nnz = rows.iter().map(|c| c.1.len()).sum();
-    let mut m = Csr::with_capacity(n, n, nnz);
-    let mut rhs = Vec::with_capacity(n);
-    for (lens, cols, vals, b) in rows {
-        for l in lens {
-            let last = *m.indptr.last().unwrap();
-            m.indptr.push(last + l);
-        }
-        m.indices.extend_from_slice(&cols);
-        m.values.extend_from_slice(&vals);
-        rhs.extend_from_slice(&b);
+    let mut m = Csr::with_capacity(n, n, 0);
+    for l in &lens {
+        m.indptr.push(m.indptr.last().unwrap() + l);
     }
+    let nnz = m.indptr[n];
+    m.indices = vec![0; nnz];
+    m.values = vec![0.0; nnz];
+    let rhs: Vec<Real> = particle_of
+        .par_iter()
+        .map(|&ip| scale * source[ip as usize])
+        .collect();
+    // Pass 2: fill each chunk of rows in its own disjoint piece of the arrays, in parallel;
+    // columns sorted within the row (neighbour lists are nearly sorted already, as particles
+    // are kept in cell order).
+    const ROWS: usize = 1024;
+    let mut pieces = Vec::with_capacity(n / ROWS + 1);
+    {
+        let (mut cols, mut vals) = (&mut m.indices[..], &mut m.values[..]);
+        let mut first = 0;
+        while first < n {
+            let last = (first + ROWS).min(n);
+            let len = m.indptr[last] - m.indptr[first];
+            let (a, ra) = std::mem::take(&mut cols).split_at_mut(len);
+            let (b, rb) = std::mem::take(&mut vals).split_at_mut(len);
+            pieces.push((first..last, a, b));
+            (cols, vals) = (ra, rb);
+            first = last;
+        }
+    }
+    let indptr = &m.indptr;
+    pieces.into_par_iter().for_each(|(rows, cols, vals)| {
+        let base = indptr[rows.start];
+        let mut entries: Vec<(u32, f64)> = Vec::with_capacity(32);
+        for row in rows {
+            let i = particle_of[row] as usize;
+            entries.clear();
+            let mut diag = 0.0;
+            for k in nb.range(i) {
+                let j = nb.j[k] as usize;
+                let w = nb.wl[k];
+                if !enters(j, w) {
+                    continue;
+                }
+                diag += w;
+                if unknown_of[j] != NOT_UNKNOWN {
+                    entries.push((unknown_of[j], -w));
+                }
+            }
+            entries.push((row as u32, diag));
+            entries.sort_unstable_by_key(|e| e.0);
+            let at = indptr[row] - base;
+            for (k, &(c, v)) in entries.iter().enumerate() {
+                cols[at + k] = c;
+                vals[at + k] = v;
+            }
+        }
+    });
+    let mut m = m;
     let pinned = pin_floating_groups(&mut m);
     PressureSystem {
         matrix: m,
