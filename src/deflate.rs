@@ -215,11 +215,7 @@ impl<'a> Matcher<'a> {
                 break;
             }
             if d[c + best] == d[i + best] && d[c] == d[i] {
-                let len = d[c..c + max_len]
-                    .iter()
-                    .zip(&d[i..i + max_len])
-                    .take_while(|(a, b)| a == b)
-                    .count();
+                let len = common_prefix(&d[c..c + max_len], &d[i..i + max_len]);
                 if len > best {
                     best = len;
                     best_dist = i - c;
@@ -241,6 +237,24 @@ impl<'a> Matcher<'a> {
             (best, best_dist)
         }
     }
+}
+
+/// Length of the common prefix of two slices of equal length, eight bytes at a time.
+fn common_prefix(a: &[u8], b: &[u8]) -> usize {
+    let n = a.len().min(b.len());
+    let mut k = 0;
+    while k + 8 <= n {
+        let x = u64::from_le_bytes(a[k..k + 8].try_into().unwrap())
+            ^ u64::from_le_bytes(b[k..k + 8].try_into().unwrap());
+        if x != 0 {
+            return k + (x.trailing_zeros() / 8) as usize;
+        }
+        k += 8;
+    }
+    while k < n && a[k] == b[k] {
+        k += 1;
+    }
+    k
 }
 
 /// Compresses `data` into a raw deflate stream (no zlib header or checksum).
@@ -663,8 +677,8 @@ mod tests {
 
     #[test]
     fn length_and_distance_codes_cover_their_ranges() {
-        for len in MIN_MATCH..=MAX_MATCH {
-            let c = LEN_CODE[len] as usize;
+        for (len, &c) in LEN_CODE.iter().enumerate().skip(MIN_MATCH) {
+            let c = c as usize;
             let base = LEN_BASE[c] as usize;
             assert!(
                 len >= base && len - base < 1 << LEN_EXTRA[c],

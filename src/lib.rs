@@ -13,6 +13,7 @@ pub mod boundary;
 pub mod case;
 pub mod checkpoint;
 pub mod collision;
+pub mod convergence;
 pub mod deflate;
 pub mod font;
 pub mod kernel;

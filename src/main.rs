@@ -101,6 +101,29 @@ enum Command {
         #[arg(long)]
         window: Option<f64>,
     },
+    /// Run a case at several particle spacings and estimate the observed order of convergence.
+    Convergence {
+        /// Case file or preset name.
+        case: String,
+        /// Particle spacings l0 (m), comma-separated, e.g. 0.02,0.01,0.005.
+        #[arg(long, required = true, allow_hyphen_values = true)]
+        l0: String,
+        /// Output directory (default: out/<case name>-convergence); run k goes to DIR/l0_<value>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Time step (s) of every run, overriding the case.
+        #[arg(long)]
+        dt: Option<f64>,
+        /// End time (s) of every run, overriding the case.
+        #[arg(long = "end-time")]
+        end_time: Option<f64>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Overwrite non-empty run directories.
+        #[arg(long)]
+        force: bool,
+    },
 }
 
 fn threads(n: Option<usize>) -> Result<(), String> {
@@ -283,6 +306,40 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
             let f = mps::plot::compare(&dirs, &opts).map_err(bad)?;
             println!("{}", f.display());
             Ok(())
+        }
+        Command::Convergence {
+            case,
+            l0,
+            out,
+            dt,
+            end_time,
+            threads: nt,
+            force,
+        } => {
+            let l0 = mps::convergence::parse_l0_list(&l0).map_err(bad)?;
+            let c = Case::load(&case).map_err(bad)?;
+            threads(nt).map_err(bad)?;
+            let out =
+                out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-convergence", c.name)));
+            let opts = mps::convergence::ConvergenceOptions {
+                out,
+                l0,
+                dt,
+                end_time,
+                force,
+                progress: true,
+                plots: true,
+            };
+            let study = mps::convergence::convergence(&c, &opts)
+                .map_err(|e| (e.exit_status(), e.to_string()))?;
+            print!("{}", study.report());
+            match study.failed() {
+                0 => Ok(()),
+                n => Err((
+                    3,
+                    format!("{n} of {} runs failed (see above)", study.runs.len()),
+                )),
+            }
         }
     }
 }

@@ -1,8 +1,9 @@
 //! Raster plots of a run, with no dependency beyond the standard library: an RGB [`Canvas`]
 //! with lines, rectangles, circles and text in the bitmap font of [`crate::font`]; a PNG
-//! encoder ([`encode_png`]: a zlib stream of stored deflate blocks with CRC-32 and Adler-32);
-//! line [`Chart`]s with axes, ticks, labels, title and legend; particle [`Snapshot`]s coloured
-//! by pressure with a colour bar.
+//! encoder ([`encode_png`]: rows filtered by the minimum-sum-of-absolute-differences rule, then
+//! compressed by the crate's own DEFLATE, [`crate::deflate`], in a zlib stream with CRC-32 and
+//! Adler-32); line [`Chart`]s with axes (linear or logarithmic), ticks, labels, title and
+//! legend; particle [`Snapshot`]s coloured by pressure with a colour bar.
 //!
 //! [`plot_run`] reads an output directory (`series.csv`, `summary.json`, `case.toml`,
 //! `frames/`) and writes its plots into `plots/`; [`compare`] overlays one column of several
@@ -159,6 +160,18 @@ pub fn zlib_stored(data: &[u8]) -> Vec<u8> {
     out
 }
 
+/// A zlib stream (RFC 1950) of `data` compressed by [`crate::deflate::deflate`]: header
+/// `78 9C`, the deflate blocks, Adler-32.
+pub fn zlib_compress(data: &[u8]) -> Vec<u8> {
+    let body = crate::deflate::deflate(data);
+    let mut out = Vec::with_capacity(body.len() + 6);
+    // CMF: deflate with a 32 KiB window; FLG: default level, check bits making 0x789C % 31 == 0.
+    out.extend_from_slice(&[0x78, 0x9C]);
+    out.extend_from_slice(&body);
+    out.extend_from_slice(&adler32(data).to_be_bytes());
+    out
+}
+
 fn png_chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
     out.extend_from_slice(&(data.len() as u32).to_be_bytes());
     let start = out.len();
@@ -168,21 +181,105 @@ fn png_chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
     out.extend_from_slice(&crc.to_be_bytes());
 }
 
+/// The Paeth predictor of PNG filter type 4.
+fn paeth(a: u8, b: u8, c: u8) -> u8 {
+    let p = a as i16 + b as i16 - c as i16;
+    let (pa, pb, pc) = (
+        (p - a as i16).abs(),
+        (p - b as i16).abs(),
+        (p - c as i16).abs(),
+    );
+    if pa <= pb && pa <= pc {
+        a
+    } else if pb <= pc {
+        b
+    } else {
+        c
+    }
+}
+
+/// Filters one row (`bpp` bytes per pixel) with PNG filter type `kind` (0 None, 1 Sub, 2 Up,
+/// 3 Average, 4 Paeth) against the row above, `prior` (zeros for the first row), into `out`.
+pub fn filter_row(kind: u8, row: &[u8], prior: &[u8], bpp: usize, out: &mut Vec<u8>) {
+    let n = row.len();
+    assert_eq!(prior.len(), n, "rows of equal length");
+    out.clear();
+    out.resize(n, 0);
+    let k = bpp.min(n);
+    match kind {
+        0 => out.copy_from_slice(row),
+        1 => {
+            out[..k].copy_from_slice(&row[..k]);
+            for ((o, &x), &a) in out[k..].iter_mut().zip(&row[k..]).zip(row) {
+                *o = x.wrapping_sub(a);
+            }
+        }
+        2 => {
+            for ((o, &x), &b) in out.iter_mut().zip(row).zip(prior) {
+                *o = x.wrapping_sub(b);
+            }
+        }
+        3 => {
+            for i in 0..k {
+                out[i] = row[i].wrapping_sub(prior[i] / 2);
+            }
+            for i in k..n {
+                out[i] = row[i].wrapping_sub(((row[i - k] as u16 + prior[i] as u16) / 2) as u8);
+            }
+        }
+        _ => {
+            for i in 0..k {
+                out[i] = row[i].wrapping_sub(prior[i]); // Paeth with a = c = 0 predicts b
+            }
+            for i in k..n {
+                out[i] = row[i].wrapping_sub(paeth(row[i - k], prior[i], prior[i - k]));
+            }
+        }
+    }
+}
+
+/// The PNG scanlines of an 8-bit RGB image: each row prefixed by its filter type, the type
+/// chosen per row as the one whose output has the smallest sum of absolute values (bytes read
+/// as signed), ties to the lower type.
+pub fn filter_image(width: usize, height: usize, rgb: &[u8]) -> Vec<u8> {
+    let row = width * 3;
+    let zeros = vec![0u8; row];
+    let mut raw = Vec::with_capacity(height * (row + 1));
+    let mut best = Vec::with_capacity(row);
+    let mut trial = Vec::with_capacity(row);
+    for y in 0..height {
+        let cur = &rgb[y * row..(y + 1) * row];
+        let prior = if y == 0 {
+            &zeros[..]
+        } else {
+            &rgb[(y - 1) * row..y * row]
+        };
+        let (mut best_kind, mut best_sum) = (0u8, u64::MAX);
+        for kind in 0..5u8 {
+            filter_row(kind, cur, prior, 3, &mut trial);
+            let sum: u64 = trial.iter().map(|&v| (v as i8).unsigned_abs() as u64).sum();
+            if sum < best_sum {
+                (best_kind, best_sum) = (kind, sum);
+                std::mem::swap(&mut best, &mut trial);
+            }
+        }
+        raw.push(best_kind);
+        raw.extend_from_slice(&best);
+    }
+    raw
+}
+
 /// Encodes an 8-bit RGB image (`rgb` is `width * height * 3` bytes, rows top to bottom) as a
-/// PNG: IHDR, one IDAT holding a zlib stream of stored blocks (filter 0 on every row), IEND.
+/// PNG: IHDR, one IDAT holding the [`filter_image`] scanlines in a [`zlib_compress`] stream,
+/// IEND.
 pub fn encode_png(width: usize, height: usize, rgb: &[u8]) -> Vec<u8> {
     assert_eq!(rgb.len(), width * height * 3, "image buffer size");
-    let row = width * 3;
-    let mut raw = Vec::with_capacity(height * (row + 1));
-    for y in 0..height {
-        raw.push(0); // filter type None
-        raw.extend_from_slice(&rgb[y * row..(y + 1) * row]);
-    }
+    let raw = filter_image(width, height, rgb);
     let mut ihdr = Vec::with_capacity(13);
     ihdr.extend_from_slice(&(width as u32).to_be_bytes());
     ihdr.extend_from_slice(&(height as u32).to_be_bytes());
     ihdr.extend_from_slice(&[8, 2, 0, 0, 0]); // 8 bits, truecolour, deflate, filter 0, no interlace
-    let idat = zlib_stored(&raw);
+    let idat = zlib_compress(&raw);
     let mut out = Vec::with_capacity(idat.len() + 64);
     out.extend_from_slice(&PNG_SIGNATURE);
     png_chunk(&mut out, b"IHDR", &ihdr);
@@ -515,8 +612,12 @@ pub struct Scale {
     pub lo: f64,
     /// Data value at the end (right or top) of the axis.
     pub hi: f64,
-    /// Spacing of the ticks: 1, 2 or 5 times a power of ten.
+    /// Spacing of the ticks: 1, 2 or 5 times a power of ten (on a logarithmic axis, the
+    /// factor between decades, 10).
     pub step: f64,
+    /// Logarithmic: positions by log10 (`lo` and `hi` positive), ticks at 1, 2 and 5 times
+    /// powers of ten.
+    pub log: bool,
 }
 
 impl Scale {
@@ -526,7 +627,12 @@ impl Scale {
         let step = nice_step((max - min) / target.max(1) as f64);
         let lo = (min / step + 1e-9).floor() * step;
         let hi = (max / step - 1e-9).ceil() * step;
-        Scale { lo, hi, step }
+        Scale {
+            lo,
+            hi,
+            step,
+            log: false,
+        }
     }
 
     /// Like [`Scale::auto`] but ending exactly at `max` (for time axes, which should not run
@@ -547,11 +653,61 @@ impl Scale {
             lo,
             hi,
             step: nice_step((hi - lo) / target.max(1) as f64),
+            log: false,
+        }
+    }
+
+    /// A logarithmic axis covering `min..max` (positive), widened on either side to the
+    /// nearest tick value of [`log_mantissas`]; a range that is not positive gives 1..10.
+    pub fn log(min: f64, max: f64) -> Scale {
+        let (mut min, mut max) = (min, max);
+        if !(min.is_finite() && max.is_finite() && min > 0.0 && max >= min) {
+            (min, max) = (1.0, 10.0);
+        }
+        if max <= min * (1.0 + 1e-9) {
+            (min, max) = (min / 1.5, max * 1.5);
+        }
+        // Widening can make the range span enough decades for a coarser set of ticks; the
+        // sets are nested, so this settles after a few rounds.
+        let (mut lo, mut hi) = (min, max);
+        for _ in 0..4 {
+            let ms = log_mantissas(lo, hi);
+            let k = min.log10().floor() as i32;
+            lo = (k - 1..=k)
+                .rev()
+                .flat_map(|k| ms.iter().rev().map(move |m| m * 10f64.powi(k)))
+                .find(|&v| v <= min * (1.0 + 1e-9))
+                .unwrap_or(min);
+            let k = max.log10().floor() as i32;
+            hi = (k..=k + 1)
+                .flat_map(|k| ms.iter().map(move |m| m * 10f64.powi(k)))
+                .find(|&v| v >= max * (1.0 - 1e-9))
+                .unwrap_or(max);
+        }
+        Scale {
+            lo,
+            hi,
+            step: 10.0,
+            log: true,
         }
     }
 
     /// Tick values within the axis.
     pub fn ticks(&self) -> Vec<f64> {
+        if self.log {
+            let inside = |v: &f64| *v >= self.lo * (1.0 - 1e-9) && *v <= self.hi * (1.0 + 1e-9);
+            let (k0, k1) = (
+                self.lo.log10().floor() as i32,
+                self.hi.log10().ceil() as i32,
+            );
+            let decades = |ms: &[f64]| -> Vec<f64> {
+                (k0..=k1)
+                    .flat_map(|k| ms.iter().map(move |m| m * 10f64.powi(k)))
+                    .filter(inside)
+                    .collect()
+            };
+            return decades(log_mantissas(self.lo, self.hi));
+        }
         let first = (self.lo / self.step - 1e-9).ceil() as i64;
         let last = (self.hi / self.step + 1e-9).floor() as i64;
         (first..=last).map(|k| k as f64 * self.step).collect()
@@ -559,12 +715,37 @@ impl Scale {
 
     /// The label of tick value `v`.
     pub fn label(&self, v: f64) -> String {
-        format_tick(v, self.step)
+        if self.log {
+            format_tick(v, v)
+        } else {
+            format_tick(v, self.step)
+        }
     }
 
-    /// Position of `v` along the axis: 0 at `lo`, 1 at `hi`.
+    /// Position of `v` along the axis: 0 at `lo`, 1 at `hi` (not finite for `v` ≤ 0 on a
+    /// logarithmic axis).
     pub fn fraction(&self, v: f64) -> f64 {
-        (v - self.lo) / (self.hi - self.lo)
+        if self.log {
+            (v / self.lo).log10() / (self.hi / self.lo).log10()
+        } else {
+            (v - self.lo) / (self.hi - self.lo)
+        }
+    }
+}
+
+/// The mantissas of the ticks of a logarithmic axis from `lo` to `hi`: every digit over less
+/// than 0.6 decades, 1, 2, 3 and 5 up to 1.5 decades, 1, 2 and 5 up to 3, else powers of ten
+/// alone, so that the labels keep apart.
+pub fn log_mantissas(lo: f64, hi: f64) -> &'static [f64] {
+    let decades = (hi / lo).log10();
+    if decades < 0.6 {
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]
+    } else if decades <= 1.5 {
+        &[1.0, 2.0, 3.0, 5.0]
+    } else if decades <= 3.0 {
+        &[1.0, 2.0, 5.0]
+    } else {
+        &[1.0]
     }
 }
 
@@ -794,11 +975,18 @@ pub struct Chart {
     pub x_range: Option<(f64, f64)>,
     /// Vertical range shown; `None` fits the data within the horizontal range.
     pub y_range: Option<(f64, f64)>,
+    /// A logarithmic horizontal axis (points with x ≤ 0 are left out).
+    pub x_log: bool,
+    /// Mark every data point with a dot, besides the line through them.
+    pub point_markers: bool,
     /// Image width in pixels.
     pub width: usize,
     /// Image height in pixels.
     pub height: usize,
 }
+
+/// Radius of the dots of [`Chart::point_markers`] in pixels.
+const POINT_RADIUS: f64 = 4.0;
 
 impl Chart {
     /// An empty chart of the default size.
@@ -811,6 +999,8 @@ impl Chart {
             markers: Vec::new(),
             x_range: None,
             y_range: None,
+            x_log: false,
+            point_markers: false,
             width: CHART_WIDTH,
             height: CHART_HEIGHT,
         }
@@ -833,7 +1023,7 @@ impl Chart {
         let (mut xr, mut yr) = ((f64::MAX, f64::MIN), (f64::MAX, f64::MIN));
         let inside = |x: f64| self.x_range.is_none_or(|(a, b)| x >= a && x <= b);
         for &(x, y) in self.lines.iter().flat_map(|l| l.points.iter()) {
-            if !(x.is_finite() && y.is_finite()) {
+            if !(x.is_finite() && y.is_finite()) || (self.x_log && x <= 0.0) {
                 continue;
             }
             xr = (xr.0.min(x), xr.1.max(x));
@@ -853,9 +1043,15 @@ impl Chart {
     /// The plot area and axes of the rendered image.
     pub fn axes(&self) -> Axes {
         let (xd, yd) = self.data_range();
-        let x = match self.x_range {
-            Some((a, b)) => Scale::fixed(a, b, 8),
-            None => Scale::auto_to_max(xd.0, xd.1, 8),
+        let x = match (self.x_range, self.x_log) {
+            (Some((a, b)), true) => Scale {
+                lo: a,
+                hi: b,
+                ..Scale::log(a, b)
+            },
+            (None, true) => Scale::log(xd.0, xd.1),
+            (Some((a, b)), false) => Scale::fixed(a, b, 8),
+            (None, false) => Scale::auto_to_max(xd.0, xd.1, 8),
         };
         let y = match self.y_range {
             Some((a, b)) => Scale::fixed(a, b, 6),
@@ -865,6 +1061,7 @@ impl Chart {
                     lo,
                     hi: yd.1.ceil().max(lo + 1.0),
                     step: 1.0,
+                    log: false,
                 }
             }
             None => Scale::auto(yd.0, yd.1, 6),
@@ -918,6 +1115,11 @@ impl Chart {
             let px: Vec<(f64, f64)> = l.points.iter().map(|&(x, y)| axes.to_pixel(x, y)).collect();
             let dash = (l.style == LineStyle::Dashed).then_some(DASH);
             c.polyline(&px, l.color, LINE_WIDTH, dash);
+            if self.point_markers {
+                for &(x, y) in &px {
+                    c.fill_circle(x, y, POINT_RADIUS, l.color);
+                }
+            }
         }
         c.set_clip(None);
         if self.lines.len() > 1 {
@@ -931,7 +1133,7 @@ impl Chart {
     }
 
     /// Size of the legend box in pixels.
-    fn legend_size(&self) -> (i64, i64) {
+    pub fn legend_size(&self) -> (i64, i64) {
         let widest = self
             .lines
             .iter()
@@ -965,6 +1167,19 @@ impl Chart {
                     }
                 }
             }
+            if self.point_markers {
+                // A hidden data point weighs as much as a long stretch of line.
+                for &(x, y) in &px {
+                    if x.is_finite() && y.is_finite() {
+                        let (x, y) = (x.round() as i64, y.round() as i64);
+                        for (k, r) in corners.iter().enumerate() {
+                            let near =
+                                r.x0 - 4 <= x && x < r.x1 + 4 && r.y0 - 4 <= y && y < r.y1 + 4;
+                            hidden[k] += 1000 * usize::from(near);
+                        }
+                    }
+                }
+            }
         }
         let best = (0..4).min_by_key(|&k| hidden[k]).unwrap_or(0);
         corners[best]
@@ -980,6 +1195,9 @@ impl Chart {
             let x = r.x0 as f64 + 10.0;
             let dash = (l.style == LineStyle::Dashed).then_some((8, 5));
             c.polyline(&[(x, ym), (x + 36.0, ym)], l.color, LINE_WIDTH + 1, dash);
+            if self.point_markers {
+                c.fill_circle(x + 18.0, ym, POINT_RADIUS, l.color);
+            }
             c.text(r.x0 + 10 + 36 + 8, y, &l.label, TEXT_SCALE, BLACK);
         }
     }
@@ -2091,6 +2309,27 @@ mod tests {
         assert_eq!(format_tick(3e-6, 1e-6), "3e-6");
         assert_eq!(format_tick(2.0e6, 5e5), "2.0e6");
         assert_eq!(Scale::fixed(0.0, 0.035, 8).ticks().len(), 8);
+    }
+
+    #[test]
+    fn log_axes_have_round_ends_and_ticks() {
+        let s = Scale::log(0.0073, 0.0146);
+        assert!(s.log && (s.lo - 0.007).abs() < 1e-12 && (s.hi - 0.02).abs() < 1e-12);
+        let labels: Vec<String> = s.ticks().iter().map(|&v| s.label(v)).collect();
+        assert_eq!(labels, ["0.007", "0.008", "0.009", "0.01", "0.02"]);
+        assert!(
+            (s.fraction(0.01) - (0.01f64 / 0.007).log10() / (0.02f64 / 0.007).log10()).abs()
+                < 1e-12
+        );
+        assert!(!s.fraction(0.0).is_finite());
+        let s = Scale::log(0.005, 0.02);
+        let labels: Vec<String> = s.ticks().iter().map(|&v| s.label(v)).collect();
+        assert_eq!(labels, ["0.005", "0.01", "0.02"]);
+        let s = Scale::log(1e-4, 0.5);
+        assert_eq!((s.lo, s.hi), (1e-4, 1.0));
+        assert_eq!(s.ticks().len(), 5);
+        let s = Scale::log(-1.0, 0.5);
+        assert_eq!((s.lo, s.hi), (1.0, 10.0));
     }
 
     #[test]

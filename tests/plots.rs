@@ -1,26 +1,32 @@
 //! Plots of a run: a synthetic output directory (series.csv, summary.json, case.toml and VTU
-//! frames written here), `plot_run`, the comparison, and a small decoder for the PNG files the
-//! crate writes (stored deflate blocks only), so that pixels can be checked against the data.
+//! frames written here), `plot_run`, the comparison, the convergence study, and a small PNG
+//! decoder with its own inflate (stored, fixed- and dynamic-Huffman blocks) and unfiltering,
+//! so that the compressed files can be checked byte for byte and pixels against the data.
 
+use mps::case::Case;
+use mps::convergence::{self, ConvergenceOptions, StudyError};
 use mps::math::Vector;
 use mps::output::FrameIndex;
 use mps::particles::{Kind, NO_BODY, Particles};
-use mps::plot::{self, CompareOptions, Figure, PALETTE, PlotOptions, Rgb};
+use mps::plot::{self, Chart, CompareOptions, Figure, PALETTE, PlotOptions, Rgb};
 use std::collections::BTreeSet;
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 // ------------------------------------------------------------------------------------------
-// A minimal PNG decoder for 8-bit RGB images in stored deflate blocks, checking every CRC,
-// the zlib header and the Adler-32.
+// A minimal PNG decoder for 8-bit RGB images, checking every CRC, the zlib header and the
+// Adler-32, with an inflate written from RFC 1951 independently of the crate's encoder.
 // ------------------------------------------------------------------------------------------
 
-/// A decoded image: width, height, RGB rows from the top, and the total IDAT length.
+/// A decoded image: width, height, RGB rows from the top, the block types of the deflate
+/// stream in order and the filter type of each row.
 struct Image {
     width: usize,
     height: usize,
     rgb: Vec<u8>,
-    idat_len: usize,
+    blocks: Vec<u8>,
+    filters: Vec<u8>,
 }
 
 impl Image {
@@ -59,6 +65,243 @@ fn be32(b: &[u8]) -> u32 {
     u32::from_be_bytes([b[0], b[1], b[2], b[3]])
 }
 
+/// Bits of a deflate stream, least significant first.
+struct Bits<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+impl Bits<'_> {
+    fn bit(&mut self) -> u32 {
+        let byte = *self
+            .data
+            .get(self.pos / 8)
+            .expect("deflate stream ends early");
+        let b = (byte >> (self.pos % 8)) & 1;
+        self.pos += 1;
+        b as u32
+    }
+
+    fn bits(&mut self, n: u32) -> u32 {
+        (0..n).map(|k| self.bit() << k).sum()
+    }
+
+    fn align(&mut self) {
+        self.pos = self.pos.div_ceil(8) * 8;
+    }
+}
+
+/// A canonical Huffman code as counts per length and symbols in code order (as in zlib's
+/// `puff`).
+struct Code {
+    count: [u16; 16],
+    symbol: Vec<u16>,
+}
+
+impl Code {
+    fn new(lens: &[u8]) -> Code {
+        let mut count = [0u16; 16];
+        for &l in lens {
+            count[l as usize] += 1;
+        }
+        count[0] = 0;
+        // No length may be over-subscribed.
+        let mut left = 1i32;
+        for &c in &count[1..] {
+            left = 2 * left - c as i32;
+            assert!(left >= 0, "over-subscribed code");
+        }
+        let mut offs = [0u16; 16];
+        for len in 1..15 {
+            offs[len + 1] = offs[len] + count[len];
+        }
+        let mut symbol = vec![0u16; lens.len()];
+        for (s, &l) in lens.iter().enumerate() {
+            if l != 0 {
+                symbol[offs[l as usize] as usize] = s as u16;
+                offs[l as usize] += 1;
+            }
+        }
+        Code { count, symbol }
+    }
+
+    fn decode(&self, b: &mut Bits) -> usize {
+        let (mut code, mut first, mut index) = (0i32, 0i32, 0i32);
+        for len in 1..16 {
+            code |= b.bit() as i32;
+            let count = self.count[len] as i32;
+            if code - first < count {
+                return self.symbol[(index + code - first) as usize] as usize;
+            }
+            index += count;
+            first = (first + count) << 1;
+            code <<= 1;
+        }
+        panic!("invalid Huffman code");
+    }
+}
+
+const LBASE: [usize; 29] = [
+    3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83, 99, 115, 131,
+    163, 195, 227, 258,
+];
+const LEXT: [u32; 29] = [
+    0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0,
+];
+const DBASE: [usize; 30] = [
+    1, 2, 3, 4, 5, 7, 9, 13, 17, 25, 33, 49, 65, 97, 129, 193, 257, 385, 513, 769, 1025, 1537,
+    2049, 3073, 4097, 6145, 8193, 12289, 16385, 24577,
+];
+const DEXT: [u32; 30] = [
+    0, 0, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8, 9, 9, 10, 10, 11, 11, 12, 12, 13,
+    13,
+];
+
+/// Inflates a raw deflate stream: the bytes, the block types in order, and the bytes of input
+/// used (the stream ends on a byte boundary).
+fn inflate(data: &[u8]) -> (Vec<u8>, Vec<u8>, usize) {
+    let mut b = Bits { data, pos: 0 };
+    let mut out: Vec<u8> = Vec::new();
+    let mut types = Vec::new();
+    loop {
+        let last = b.bit() == 1;
+        let kind = b.bits(2) as u8;
+        types.push(kind);
+        match kind {
+            0 => {
+                b.align();
+                let p = b.pos / 8;
+                let len = u16::from_le_bytes([data[p], data[p + 1]]);
+                let nlen = u16::from_le_bytes([data[p + 2], data[p + 3]]);
+                assert_eq!(len, !nlen, "stored block LEN/NLEN");
+                out.extend_from_slice(&data[p + 4..p + 4 + len as usize]);
+                b.pos += 8 * (4 + len as usize);
+            }
+            1 | 2 => {
+                let (lit, dist) = if kind == 1 {
+                    let mut l = [8u8; 288];
+                    l[144..256].fill(9);
+                    l[256..280].fill(7);
+                    (Code::new(&l), Code::new(&[5u8; 30]))
+                } else {
+                    dynamic_codes(&mut b)
+                };
+                loop {
+                    let s = lit.decode(&mut b);
+                    if s < 256 {
+                        out.push(s as u8);
+                    } else if s == 256 {
+                        break;
+                    } else {
+                        let s = s - 257;
+                        assert!(s < 29, "bad length symbol");
+                        let len = LBASE[s] + b.bits(LEXT[s]) as usize;
+                        let d = dist.decode(&mut b);
+                        assert!(d < 30, "bad distance symbol");
+                        let dist = DBASE[d] + b.bits(DEXT[d]) as usize;
+                        assert!(dist <= out.len() && dist <= 32768, "distance too far back");
+                        for _ in 0..len {
+                            out.push(out[out.len() - dist]);
+                        }
+                    }
+                }
+            }
+            _ => panic!("reserved block type"),
+        }
+        if last {
+            break;
+        }
+    }
+    b.align();
+    (out, types, b.pos / 8)
+}
+
+/// The literal/length and distance codes of a dynamic block header.
+fn dynamic_codes(b: &mut Bits) -> (Code, Code) {
+    const ORDER: [usize; 19] = [
+        16, 17, 18, 0, 8, 7, 9, 6, 10, 5, 11, 4, 12, 3, 13, 2, 14, 1, 15,
+    ];
+    let hlit = b.bits(5) as usize + 257;
+    let hdist = b.bits(5) as usize + 1;
+    let hclen = b.bits(4) as usize + 4;
+    assert!(hlit <= 286 && hdist <= 30);
+    let mut cl = [0u8; 19];
+    for &k in &ORDER[..hclen] {
+        cl[k] = b.bits(3) as u8;
+    }
+    let clc = Code::new(&cl);
+    let mut lens: Vec<u8> = Vec::new();
+    while lens.len() < hlit + hdist {
+        match clc.decode(b) {
+            s @ 0..=15 => lens.push(s as u8),
+            16 => {
+                let p = *lens.last().expect("repeat with no previous length");
+                let n = 3 + b.bits(2) as usize;
+                lens.extend(std::iter::repeat_n(p, n));
+            }
+            17 => lens.extend(std::iter::repeat_n(0, 3 + b.bits(3) as usize)),
+            _ => lens.extend(std::iter::repeat_n(0, 11 + b.bits(7) as usize)),
+        }
+    }
+    assert_eq!(lens.len(), hlit + hdist, "code lengths overrun");
+    assert!(lens[256] > 0, "no end-of-block code");
+    (Code::new(&lens[..hlit]), Code::new(&lens[hlit..]))
+}
+
+/// Inflates a zlib stream, checking the header and the Adler-32: the bytes and block types.
+fn unzlib(z: &[u8]) -> (Vec<u8>, Vec<u8>) {
+    assert_eq!((z[0] as u32 * 256 + z[1] as u32) % 31, 0, "zlib check bits");
+    assert_eq!(z[0] & 0x0f, 8, "deflate");
+    assert!(z[0] >> 4 <= 7, "window at most 32 KiB");
+    assert_eq!(z[1] & 0x20, 0, "no preset dictionary");
+    let (raw, types, used) = inflate(&z[2..]);
+    assert_eq!(2 + used + 4, z.len(), "nothing after the Adler-32");
+    assert_eq!(be32(&z[2 + used..]), adler32_slow(&raw), "Adler-32");
+    (raw, types)
+}
+
+/// Reverses the PNG filters of 3-byte pixels: the pixels and the filter type of each row.
+fn unfilter(raw: &[u8], width: usize, height: usize) -> (Vec<u8>, Vec<u8>) {
+    let row = 3 * width;
+    assert_eq!(raw.len(), height * (row + 1), "scanline bytes");
+    let mut rgb = vec![0u8; height * row];
+    let mut filters = Vec::with_capacity(height);
+    for y in 0..height {
+        let f = raw[y * (row + 1)];
+        filters.push(f);
+        let line = &raw[y * (row + 1) + 1..(y + 1) * (row + 1)];
+        for i in 0..row {
+            let a = if i >= 3 { rgb[y * row + i - 3] } else { 0 } as i16;
+            let b = if y > 0 { rgb[(y - 1) * row + i] } else { 0 } as i16;
+            let c = if y > 0 && i >= 3 {
+                rgb[(y - 1) * row + i - 3]
+            } else {
+                0
+            } as i16;
+            let pred = match f {
+                0 => 0,
+                1 => a,
+                2 => b,
+                3 => (a + b) / 2,
+                4 => {
+                    let p = a + b - c;
+                    let (pa, pb, pc) = ((p - a).abs(), (p - b).abs(), (p - c).abs());
+                    if pa <= pb && pa <= pc {
+                        a
+                    } else if pb <= pc {
+                        b
+                    } else {
+                        c
+                    }
+                }
+                _ => panic!("filter type {f}"),
+            };
+            rgb[y * row + i] = line[i].wrapping_add(pred as u8);
+        }
+    }
+    (rgb, filters)
+}
+
 fn decode_png(bytes: &[u8]) -> Image {
     assert_eq!(
         &bytes[..8],
@@ -88,38 +331,14 @@ fn decode_png(bytes: &[u8]) -> Image {
     assert_eq!(chunks.first().map(String::as_str), Some("IHDR"));
     assert_eq!(chunks.last().map(String::as_str), Some("IEND"));
     assert_eq!(pos, bytes.len());
-    // zlib: header, stored blocks, Adler-32.
-    assert_eq!((idat[0] as u32 * 256 + idat[1] as u32) % 31, 0);
-    assert_eq!(idat[0] & 0x0f, 8, "deflate");
-    let mut raw = Vec::new();
-    let mut p = 2;
-    loop {
-        let header = idat[p];
-        assert_eq!(header & 0b110, 0, "stored block");
-        let len = u16::from_le_bytes([idat[p + 1], idat[p + 2]]);
-        let nlen = u16::from_le_bytes([idat[p + 3], idat[p + 4]]);
-        assert_eq!(len, !nlen);
-        raw.extend_from_slice(&idat[p + 5..p + 5 + len as usize]);
-        p += 5 + len as usize;
-        if header & 1 == 1 {
-            break;
-        }
-    }
-    assert_eq!(be32(&idat[p..]), adler32_slow(&raw));
-    assert_eq!(p + 4, idat.len());
-    // Unfilter (the crate writes filter type 0 only).
-    let row = 3 * width;
-    assert_eq!(raw.len(), height * (row + 1));
-    let mut rgb = Vec::with_capacity(height * row);
-    for y in 0..height {
-        assert_eq!(raw[y * (row + 1)], 0, "filter type");
-        rgb.extend_from_slice(&raw[y * (row + 1) + 1..(y + 1) * (row + 1)]);
-    }
+    let (raw, blocks) = unzlib(&idat);
+    let (rgb, filters) = unfilter(&raw, width, height);
     Image {
         width,
         height,
         rgb,
-        idat_len: idat.len(),
+        blocks,
+        filters,
     }
 }
 
@@ -306,17 +525,149 @@ fn figure<'a>(figs: &'a [(String, Figure)], name: &str) -> &'a Figure {
 // Tests
 // ------------------------------------------------------------------------------------------
 
+/// A deterministic pseudo-random byte stream (xorshift).
+fn noise(n: usize, seed: u64) -> Vec<u8> {
+    let mut x = seed | 1;
+    (0..n)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 24) as u8
+        })
+        .collect()
+}
+
 #[test]
-fn png_encoder_round_trips_across_blocks() {
-    for (w, h) in [(3, 2), (200, 150)] {
-        let rgb: Vec<u8> = (0..w * h * 3).map(|k| (k * 7 % 251) as u8).collect();
-        let img = decode_png(&plot::encode_png(w, h, &rgb));
-        assert_eq!((img.width, img.height), (w, h));
-        assert_eq!(img.rgb, rgb);
-        let raw = h * (3 * w + 1);
-        let blocks = raw.div_ceil(plot::MAX_STORED_BLOCK);
-        assert_eq!(img.idat_len, 2 + 5 * blocks + raw + 4);
+fn deflate_round_trips_and_uses_every_block_type() {
+    let text = fs::read("src/plot.rs").unwrap();
+    let mut long_reach = noise(40_000, 7);
+    let head = long_reach[..3000].to_vec();
+    long_reach.extend_from_slice(&head); // a repeat 40 000 bytes back: beyond the window
+    let tail = long_reach[long_reach.len() - 32_768..][..500].to_vec();
+    long_reach.extend_from_slice(&tail); // a repeat exactly 32 768 bytes back: just within
+    let mut runs = Vec::new();
+    for k in 0..2000u32 {
+        runs.extend(std::iter::repeat_n((k % 7) as u8, (k % 300) as usize));
     }
+    let inputs: Vec<(&str, Vec<u8>)> = vec![
+        ("empty", Vec::new()),
+        ("one byte", vec![42]),
+        ("short text", b"hello hello hello, deflate!".to_vec()),
+        ("zeros", vec![0; 300_000]),
+        ("runs", runs),
+        ("noise", noise(200_000, 1)),
+        (
+            "noise in a small alphabet",
+            noise(100_000, 3).iter().map(|b| b % 4).collect(),
+        ),
+        ("source text", text),
+        ("long reach", long_reach),
+    ];
+    let mut types = BTreeSet::new();
+    for (name, data) in &inputs {
+        let z = plot::zlib_compress(data);
+        let (back, blocks) = unzlib(&z);
+        assert!(back == *data, "{name}: round trip");
+        types.extend(blocks.iter().copied());
+        // Never much larger than the data (stored blocks as the fallback).
+        assert!(
+            z.len() <= data.len() + 5 * (data.len() / 16_384 + 1) + 6,
+            "{name}: {} bytes for {}",
+            z.len(),
+            data.len()
+        );
+    }
+    assert_eq!(
+        types,
+        BTreeSet::from([0, 1, 2]),
+        "stored, fixed and dynamic blocks"
+    );
+    // Compressible inputs do compress.
+    let z = plot::zlib_compress(&vec![0; 300_000]);
+    assert!(z.len() < 1000, "{} bytes for zeros", z.len());
+    // The stored writer still works.
+    let (back, blocks) = unzlib(&plot::zlib_stored(&noise(70_000, 5)));
+    assert_eq!(back, noise(70_000, 5));
+    assert_eq!(blocks, [0, 0]);
+}
+
+#[test]
+fn png_encoder_round_trips_images() {
+    for (w, h) in [(1, 1), (3, 2), (200, 150)] {
+        let patterned: Vec<u8> = (0..w * h * 3).map(|k| (k * 7 % 251) as u8).collect();
+        for (k, rgb) in [patterned, noise(w * h * 3, 11)].into_iter().enumerate() {
+            let img = decode_png(&plot::encode_png(w, h, &rgb));
+            assert_eq!((img.width, img.height), (w, h));
+            assert_eq!(img.rgb, rgb);
+            if k == 1 && w * h > 100 {
+                assert!(img.blocks.contains(&0), "noise is stored: {:?}", img.blocks);
+            }
+        }
+    }
+    // A gradient picks the predicting filters.
+    let (w, h) = (64, 64);
+    let grad: Vec<u8> = (0..w * h)
+        .flat_map(|k| {
+            let (x, y) = (k % w, k / w);
+            [(x * 4) as u8, (y * 4) as u8, ((x + y) * 2) as u8]
+        })
+        .collect();
+    let img = decode_png(&plot::encode_png(w, h, &grad));
+    assert_eq!(img.rgb, grad);
+    assert!(img.filters.iter().all(|&f| f != 0), "{:?}", img.filters);
+}
+
+/// A 960 × 540 chart of a noisy velocity and a second line.
+fn typical_chart() -> Chart {
+    let mut c = Chart::new(
+        "wedge: body velocity after entry",
+        "t - t_entry (s)",
+        "-body_vy (m/s)",
+    );
+    let pts: Vec<(f64, f64)> = (0..2000)
+        .map(|k| {
+            let t = k as f64 * 1e-4;
+            let wiggle = ((k * 7919) % 101) as f64 / 101.0;
+            (t, 3.0 + 0.3 * (t * 200.0).sin() - 10.0 * t + 0.02 * wiggle)
+        })
+        .collect();
+    c.push("-body_vy", pts.clone());
+    c.push("0.9 x", pts.iter().map(|&(t, v)| (t, 0.9 * v)).collect());
+    c.height = 540;
+    c
+}
+
+#[test]
+fn charts_and_snapshots_compress_well() {
+    let canvas = typical_chart().render();
+    let (w, h) = (canvas.width(), canvas.height());
+    let start = Instant::now();
+    let png = canvas.to_png();
+    let ms = start.elapsed().as_secs_f64() * 1e3;
+    let stored = 8 + 25 + 12 + 12 + plot::zlib_stored(&vec![0; h * (3 * w + 1)]).len();
+    eprintln!(
+        "{w}x{h} chart: {} bytes in {ms:.1} ms (stored: {stored} bytes, {:.0}x)",
+        png.len(),
+        stored as f64 / png.len() as f64
+    );
+    assert!(png.len() * 10 <= stored, "{} vs {stored} bytes", png.len());
+    let img = decode_png(&png);
+    assert_eq!(img.rgb, canvas.rgb());
+    // A snapshot of particles too.
+    let dir = temp_dir("compress");
+    write_run(&dir, "synthetic-wedge", Some((20.0, 1.0e5)));
+    let figs = plot::run_figures(&dir, &PlotOptions::default()).unwrap();
+    let canvas = figure(&figs, "snapshot_10ms.png").render();
+    let png = canvas.to_png();
+    let raw = canvas.height() * (3 * canvas.width() + 1);
+    assert!(
+        png.len() * 10 <= raw,
+        "snapshot: {} of {raw} bytes",
+        png.len()
+    );
+    assert_eq!(decode_png(&png).rgb, canvas.rgb());
+    fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -589,4 +940,265 @@ fn tables_skip_comments_and_broken_rows() {
     let t = plot::Table::parse("0,5\n1,6\n").unwrap();
     assert_eq!(t.columns, ["column1", "column2"]);
     assert_eq!(t.rows(), 2);
+}
+
+// ------------------------------------------------------------------------------------------
+// Convergence studies
+// ------------------------------------------------------------------------------------------
+
+#[test]
+fn convergence_study_of_a_coarse_dam_break() {
+    let dir = temp_dir("convergence");
+    let case = Case::load("dambreak").unwrap();
+    let l0 = vec![0.0146, 0.0097, 0.0073];
+    let opts = ConvergenceOptions {
+        out: dir.clone(),
+        l0: l0.clone(),
+        dt: Some(0.0005),
+        end_time: Some(0.02),
+        plots: true,
+        ..Default::default()
+    };
+    let study = convergence::convergence(&case, &opts).unwrap();
+    assert_eq!(study.failed(), 0);
+    let names: Vec<&str> = study.quantities.iter().map(|q| q.name.as_str()).collect();
+    assert_eq!(names, ["max_speed_max", "kinetic_energy_final"]);
+
+    // The table: a row per l0 (coarsest first) of finite numbers, then the order row.
+    let text = fs::read_to_string(dir.join("convergence.csv")).unwrap();
+    let t = plot::Table::parse(&text).unwrap();
+    assert_eq!(
+        t.columns,
+        [
+            "l0",
+            "n_fluid",
+            "t_end",
+            "max_speed_max",
+            "kinetic_energy_final"
+        ]
+    );
+    assert_eq!(t.rows(), 3);
+    assert_eq!(t.column("l0").unwrap(), l0);
+    assert!(t.data.iter().flatten().all(|v| v.is_finite()), "{text}");
+    let n = t.column("n_fluid").unwrap();
+    assert!(n[0] < n[1] && n[1] < n[2], "finer runs have more particles");
+    assert!(
+        t.column("t_end")
+            .unwrap()
+            .iter()
+            .all(|t| (t - 0.02).abs() < 1e-9)
+    );
+    assert!(t.column("max_speed_max").unwrap().iter().all(|v| *v > 0.0));
+    let order = text.lines().find(|l| l.starts_with("order,")).unwrap();
+    let fields: Vec<&str> = order.split(',').collect();
+    assert_eq!(fields.len(), t.columns.len());
+    for (k, o) in study.orders.iter().enumerate() {
+        let points: Vec<(f64, f64)> = l0.iter().copied().zip(t.data[3 + k].clone()).collect();
+        assert_eq!(*o, convergence::observed_order(&points));
+        match o {
+            Ok(p) => assert_eq!(fields[3 + k].parse::<f64>().unwrap(), *p),
+            Err(_) => assert_eq!(fields[3 + k], "n/a"),
+        }
+    }
+    let report = study.report();
+    assert!(report.contains("observed order") && report.contains("max_speed_max"));
+
+    // The chart: a valid PNG of the chart's size, a log axis over l0, one line per quantity.
+    let img = read_png(&dir.join("convergence.png"));
+    assert_eq!(
+        (img.width, img.height),
+        (plot::CHART_WIDTH, plot::CHART_HEIGHT)
+    );
+    let chart = convergence::chart(&study);
+    assert!(chart.x_log && chart.lines.len() == 2);
+    assert_eq!(img.rgb, chart.render().rgb());
+    let axes = chart.axes();
+    assert!(axes.x.log && axes.x.lo <= 0.0073 && axes.x.hi >= 0.0146);
+    // The finest point of each line is at 1 (values relative to the finest run), drawn.
+    for (k, line) in chart.lines.iter().enumerate() {
+        let &(x, y) = line.points.last().unwrap();
+        assert_eq!((x, y), (0.0073, 1.0));
+        let (px, py) = axes.pixel(x, y);
+        assert!(
+            [PALETTE[0], PALETTE[1]].contains(&img.pixel(px, py)),
+            "line {k}"
+        );
+    }
+
+    // Each run's usual outputs, without frames.
+    for h in &l0 {
+        let run = convergence::run_dir(&dir, *h);
+        for f in [
+            "case.toml",
+            "series.csv",
+            "summary.json",
+            "plots/max_speed.png",
+        ] {
+            assert!(run.join(f).is_file(), "{}", run.join(f).display());
+        }
+        assert!(!run.join("frames").exists());
+        let c = Case::load(run.join("case.toml").to_str().unwrap()).unwrap();
+        assert_eq!((c.particles.l0, c.time.dt, c.time.end), (*h, 0.0005, 0.02));
+    }
+
+    // Again into the same directory: refused before any run, unless forced.
+    let again = convergence::convergence(&case, &opts).unwrap_err();
+    assert!(
+        matches!(&again, StudyError::Input(m) if m.contains("not empty")),
+        "{again}"
+    );
+    assert_eq!(again.exit_status(), 2);
+    fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn l0_lists_orders_and_interpolation() {
+    assert_eq!(
+        convergence::parse_l0_list("0.02, 0.01,0.005").unwrap(),
+        [0.02, 0.01, 0.005]
+    );
+    for bad in [
+        "",
+        " ",
+        "0.02,abc",
+        "0.02,,0.01",
+        "0",
+        "-0.01",
+        "0.01,0.01",
+        "inf",
+        "nan",
+    ] {
+        let e = convergence::parse_l0_list(bad).unwrap_err();
+        assert!(e.starts_with("--l0") && !e.contains('\n'), "{bad:?}: {e}");
+    }
+    // f = 1 + 3 h^2: second order, whatever the order the points come in.
+    let f = |h: f64| 1.0 + 3.0 * h * h;
+    let pts: Vec<(f64, f64)> = [0.01, 0.04, 0.02, 0.08]
+        .iter()
+        .map(|&h| (h, f(h)))
+        .collect();
+    let p = convergence::observed_order(&pts).unwrap();
+    assert!((p - 2.0).abs() < 1e-9, "{p}");
+    assert!(convergence::observed_order(&pts[..2]).is_err());
+    let flat = [(0.01, 5.0), (0.02, 5.0), (0.04, 5.0)];
+    assert_eq!(
+        convergence::observed_order(&flat),
+        Err("differences vanish")
+    );
+    let missing = [(0.01, f64::NAN), (0.02, 1.0), (0.04, 2.0)];
+    assert!(convergence::observed_order(&missing).is_err());
+    assert_eq!(
+        convergence::refinement_ratio(&[0.04, 0.02, 0.01]),
+        Some((2.0, true))
+    );
+    assert_eq!(
+        convergence::refinement_ratio(&[0.0146, 0.0097, 0.0073]).map(|r| r.1),
+        Some(false)
+    );
+    // Interpolation in a series; NaN outside it.
+    let t = [0.0, 0.1, 0.2];
+    let v = [1.0, 3.0, 7.0];
+    assert_eq!(convergence::value_at(&t, &v, 0.15), 5.0);
+    assert_eq!(convergence::value_at(&t, &v, 0.2), 7.0);
+    assert!(convergence::value_at(&t, &v, 0.25).is_nan());
+    assert!(convergence::value_at(&[], &[], 0.0).is_nan());
+}
+
+#[test]
+fn body_quantities_come_from_the_series() {
+    let case = Case::load("wedge-tilt0").unwrap();
+    let names: Vec<String> = convergence::quantities(&case)
+        .into_iter()
+        .map(|q| q.name)
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "force_y_max",
+            "p_S1_max",
+            "p_S2_max",
+            "p_R1_max",
+            "p_R2_max",
+            "v_down_20ms"
+        ]
+    );
+    let mut csv = "t,force_y,body_vy,p_S1,p_S2,p_R1,p_R2\n".to_string();
+    for k in 1..=100 {
+        let t = k as f64 * 0.001;
+        csv += &format!(
+            "{t},{},{},{},{},{},{}\n",
+            1000.0 * (t * 40.0).sin(),
+            -(3.0 - 10.0 * t),
+            1e5 * t,
+            2e5 * t,
+            -1.0,
+            0.0
+        );
+    }
+    let series = plot::Table::parse(&csv).unwrap();
+    let v = convergence::measure(&case, &series, Some(0.05));
+    assert!((v[0] - 1000.0).abs() < 1.0, "peak force {}", v[0]);
+    assert_eq!(v[1..5], [1e4, 2e4, -1.0, 0.0]);
+    assert!((v[5] - (3.0 - 10.0 * 0.07)).abs() < 1e-9, "{}", v[5]);
+    // The series ends before entry + 20 ms, or there was no entry: NaN.
+    assert!(convergence::measure(&case, &series, Some(0.09))[5].is_nan());
+    assert!(convergence::measure(&case, &series, None)[5].is_nan());
+}
+
+#[test]
+fn convergence_command_refuses_bad_lists_and_reports_failed_runs() {
+    let mps = env!("CARGO_BIN_EXE_mps");
+    let dir = temp_dir("convergence-cli");
+    for bad in ["abc", "0.02,-0.01", "", "0.02,0"] {
+        let out = std::process::Command::new(mps)
+            .args(["convergence", "dambreak", "--l0", bad, "--out"])
+            .arg(dir.join("bad"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains("--l0"), "{err}");
+        assert!(!dir.join("bad").exists());
+    }
+    // A case whose pressure solve cannot converge: every run fails, the study still writes
+    // its table, and the status is 3.
+    let preset = Case::load("dambreak").unwrap().to_toml();
+    let mut case: toml::Table = toml::from_str(&preset).unwrap();
+    let p = case["pressure"].as_table_mut().unwrap();
+    p.insert("tolerance".into(), toml::Value::Float(1e-300));
+    p.insert("max_iterations".into(), toml::Value::Integer(1));
+    p.insert("max_failures".into(), toml::Value::Integer(1));
+    let file = dir.join("failing.toml");
+    fs::write(&file, toml::to_string(&case).unwrap()).unwrap();
+    let out = std::process::Command::new(mps)
+        .arg("convergence")
+        .arg(&file)
+        .args([
+            "--l0",
+            "0.0146,0.0097",
+            "--dt",
+            "0.0005",
+            "--end-time",
+            "0.01",
+        ])
+        .arg("--out")
+        .arg(dir.join("study"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("failed"), "{err}");
+    let text = fs::read_to_string(dir.join("study/convergence.csv")).unwrap();
+    let t = plot::Table::parse(&text).unwrap();
+    assert_eq!(t.rows(), 2);
+    assert!(
+        t.column("max_speed_max")
+            .unwrap()
+            .iter()
+            .all(|v| v.is_nan())
+    );
+    assert_eq!(text.matches("# run at l0 =").count(), 2, "{text}");
+    assert!(dir.join("study/convergence.png").is_file());
+    fs::remove_dir_all(&dir).unwrap();
 }
