@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use mps::case::{Case, DEFAULT_PRESET, Overrides, PRESETS};
-use mps::simulation::{RunOptions, Simulation};
+use mps::simulation::{RunError, RunOptions, Simulation, Summary, interrupt_flag};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -41,6 +41,20 @@ enum Command {
         /// Overwrite a non-empty output directory.
         #[arg(long)]
         force: bool,
+        /// Write a checkpoint every N steps (0: only when interrupted).
+        #[arg(long = "checkpoint-every", default_value_t = 0)]
+        checkpoint_every: u64,
+    },
+    /// Continue an interrupted or killed run from the last checkpoint in its output directory.
+    Resume {
+        /// Output directory of the run.
+        dir: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Write a checkpoint every N steps (0: only when interrupted).
+        #[arg(long = "checkpoint-every", default_value_t = 0)]
+        checkpoint_every: u64,
     },
     /// List the built-in cases.
     Cases,
@@ -144,6 +158,38 @@ fn positive(x: f64) -> bool {
     x.is_finite() && x > 0.0
 }
 
+/// Reports the end of a run (and draws its plots), mapping each outcome to its exit status.
+fn finish(result: Result<Summary, RunError>, out: &std::path::Path) -> Result<(), (u8, String)> {
+    match result {
+        Ok(s) => {
+            eprintln!(
+                "mps: {} steps in {:.1} s ({:.1} ms/step, {:.1} PPE iterations/step); outputs in {}",
+                s.steps,
+                s.wall_time,
+                s.ms_per_step.total,
+                s.ppe_iterations_mean,
+                out.display()
+            );
+            match mps::plot::plot_run(out) {
+                Ok(files) => eprintln!(
+                    "mps: {} plots in {}",
+                    files.len(),
+                    out.join("plots").display()
+                ),
+                Err(e) => eprintln!("warning: plotting failed: {e}"),
+            }
+            Ok(())
+        }
+        Err(e @ RunError::Usage(_)) | Err(e @ RunError::Interrupted(_)) => {
+            Err((e.exit_status(), e.to_string()))
+        }
+        Err(e) => Err((
+            e.exit_status(),
+            format!("{e} (outputs so far in {})", out.display()),
+        )),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match dispatch(cli.command) {
@@ -166,6 +212,7 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
             end_time,
             threads: nt,
             force,
+            checkpoint_every,
         } => {
             let name = case.unwrap_or_else(|| DEFAULT_PRESET.to_string());
             let mut c = Case::load(&name).map_err(bad)?;
@@ -186,31 +233,26 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                 out: out.clone(),
                 progress: true,
                 force,
-                ..Default::default()
+                checkpoint_every,
+                interrupt: Some(interrupt_flag().map_err(|e| (3, e))?),
             };
-            match sim.run(&opts) {
-                Ok(s) => {
-                    eprintln!(
-                        "mps: {} steps in {:.1} s ({:.1} ms/step, {:.1} PPE iterations/step); outputs in {}",
-                        s.steps,
-                        s.wall_time,
-                        s.ms_per_step.total,
-                        s.ppe_iterations_mean,
-                        out.display()
-                    );
-                    match mps::plot::plot_run(&out) {
-                        Ok(files) => eprintln!(
-                            "mps: {} plots in {}",
-                            files.len(),
-                            out.join("plots").display()
-                        ),
-                        Err(e) => eprintln!("warning: plotting failed: {e}"),
-                    }
-                    Ok(())
-                }
-                Err(e) if e.starts_with("output directory") => Err((2, e)),
-                Err(e) => Err((3, format!("{e} (outputs so far in {})", out.display()))),
-            }
+            finish(sim.run_with(&opts), &out)
+        }
+        Command::Resume {
+            dir,
+            threads: nt,
+            checkpoint_every,
+        } => {
+            threads(nt).map_err(bad)?;
+            let opts = RunOptions {
+                out: dir.clone(),
+                progress: true,
+                force: true,
+                checkpoint_every,
+                interrupt: Some(interrupt_flag().map_err(|e| (3, e))?),
+            };
+            eprintln!("mps: resuming {}", dir.display());
+            finish(Simulation::resume(&opts).map(|(_, s)| s), &dir)
         }
         Command::Cases => {
             for p in PRESETS {

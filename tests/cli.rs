@@ -210,3 +210,126 @@ fn truncated_and_mangled_case_files_never_panic() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Runs `mps` with `args`, waits until `dir/checkpoint.bin` exists, then sends `signal`.
+fn run_and_signal(args: &[&str], dir: &std::path::Path, signal: &str) -> std::process::ExitStatus {
+    let mut child = mps()
+        .args(args)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let ck = dir.join("checkpoint.bin");
+    let start = std::time::Instant::now();
+    while !ck.exists() {
+        assert!(start.elapsed().as_secs() < 120, "no checkpoint appeared");
+        if let Some(st) = child.try_wait().unwrap() {
+            panic!("the run ended before it could be signalled: {st}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(150));
+    Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    child.wait().unwrap()
+}
+
+fn series_rows(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("series.csv"))
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+/// A run killed with SIGKILL leaves files that parse, and `mps resume` finishes it with the
+/// same `series.csv` as an uninterrupted run; SIGTERM stops a run with status 130 after a
+/// checkpoint.
+#[test]
+fn killed_and_terminated_runs_resume_to_the_same_answer() {
+    let dir = tmp("kill");
+    let (a, b, c) = (dir.join("a"), dir.join("b"), dir.join("c"));
+    let args = |out: &std::path::Path| -> Vec<String> {
+        [
+            "run",
+            "dambreak",
+            "--l0",
+            "0.0073",
+            "--dt",
+            "0.0005",
+            "--end-time",
+            "0.15",
+            "--checkpoint-every",
+            "25",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.to_str().unwrap().to_string()])
+        .collect()
+    };
+    let st = mps()
+        .args(args(&a))
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let reference = series_rows(&a);
+    assert_eq!(reference.len(), 301);
+
+    // SIGKILL: whatever is on disk parses (complete rows of numbers; at most a partial last row).
+    let argv: Vec<String> = args(&b);
+    let st = run_and_signal(
+        &argv.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+        &b,
+        "-KILL",
+    );
+    assert!(!st.success());
+    let text = std::fs::read_to_string(b.join("series.csv")).unwrap();
+    let complete: Vec<&str> = text
+        .split_inclusive('\n')
+        .filter(|l| l.ends_with('\n'))
+        .collect();
+    for l in &complete[1..] {
+        for v in l.trim_end().split(',') {
+            v.parse::<f64>()
+                .unwrap_or_else(|_| panic!("unparsable value '{v}' in '{l}'"));
+        }
+    }
+    assert!(!b.join("checkpoint.bin.tmp").exists() || b.join("checkpoint.bin").exists());
+    let st = mps()
+        .args(["resume", b.to_str().unwrap()])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success(), "resume after SIGKILL failed: {st}");
+    assert!(
+        series_rows(&b) == reference,
+        "resumed series differs from the uninterrupted one"
+    );
+
+    // SIGTERM: status 130 with a checkpoint, then resume to the same answer.
+    let argv: Vec<String> = args(&c);
+    let st = run_and_signal(
+        &argv.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+        &c,
+        "-TERM",
+    );
+    assert_eq!(
+        st.code(),
+        Some(130),
+        "SIGTERM should stop the run with status 130"
+    );
+    let st = mps()
+        .args(["resume", c.to_str().unwrap()])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert!(
+        series_rows(&c) == reference,
+        "series differs after SIGTERM and resume"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
