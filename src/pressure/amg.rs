@@ -1,35 +1,41 @@
 //! Smoothed-aggregation algebraic multigrid (SA-AMG), used as a preconditioner for CG on the
 //! pressure Poisson matrix.
 //!
-//! The hierarchy `A_0 = A, A_1, …, A_L` is built from the matrix alone:
+//! The hierarchy `A_0 = A, A_1, …, A_L` is built from the matrix alone. On every level:
 //!
-//! 1. **Strength of connection.** Row `i` is strongly connected to `j ≠ i` when
-//!    `|a_ij| ≥ θ √|a_ii a_jj|` (θ = [`AmgOptions::strength_threshold`]). The test is evaluated
-//!    on the fly from `√|a_ii|`, so the strength graph is never stored.
+//! 1. **Strength of connection.** `j ≠ i` is a strong neighbour of `i` when
+//!    `|a_ij| ≥ θ √|a_ii a_jj|` (θ = [`AmgOptions::strength_threshold`]; symmetric because `A`
+//!    is). The strength graph is stored as the *filtered matrix* `A_F`: the strong
+//!    off-diagonal entries of `A`, the weak ones lumped onto the diagonal,
+//!    `a^F_ii = a_ii + Σ_{j weak} a_ij`, so that `A_F 1 = A 1`.
 //! 2. **Aggregation** (greedy, Vaněk–Mandel–Brezina), sequential in row order and therefore
-//!    deterministic. Pass 1: every node whose strong neighbours are all still free becomes a
-//!    root and forms an aggregate with them. Pass 2: every node left over joins the pass-1
-//!    aggregate of its strongest aggregated strong neighbour. Pass 3: each node still free
-//!    forms a new aggregate with its free strong neighbours; a node without strong neighbours
-//!    becomes a singleton aggregate.
+//!    deterministic. Pass 1: a node whose strong neighbours are all still free becomes a root
+//!    and forms an aggregate with them. Pass 2: a node left over joins the pass-1 aggregate of
+//!    its strongest strong neighbour. Pass 3: a node still free forms a new aggregate with its
+//!    free strong neighbours. An isolated node (no strong neighbour) stays out of all
+//!    aggregates when its row is strongly diagonally dominant (`Σ_{j≠i}|a_ij| ≤ ½|a_ii|`, left
+//!    to the smoother) and becomes a singleton aggregate otherwise.
 //! 3. **Tentative prolongator** `T` (n × n_agg): the near-null space of the Laplacian is the
 //!    constant vector, restricted to each aggregate and normalised,
 //!    `T_iJ = 1/√|𝒜_J|` if `i ∈ 𝒜_J`, 0 otherwise, so that `TᵀT = I`.
 //! 4. **Prolongator smoothing.** `P = (I − ω D_F⁻¹ A_F) T` with `ω = 4 / (3 ρ(D_F⁻¹ A_F))`.
-//!    `A_F` is the filtered matrix: weak off-diagonal entries are dropped and lumped onto the
-//!    diagonal, `a^F_ii = a_ii + Σ_{j weak} a_ij`, which keeps `A_F 1 = A 1` and keeps `P`
-//!    sparse. `ρ` is the Gershgorin bound `max_i Σ_j |a^F_ij| / a^F_ii` (one pass, an upper
-//!    bound, exactly 2 on the diagonally dominant fine level).
+//!    Smoothing with the filtered `A_F` rather than `A` keeps `P` sparse (≈ 2.8 entries per
+//!    row on the test problems, and fewer iterations than with `A` per unit of work). `ρ` is
+//!    the Gershgorin bound `max_i Σ_j |a^F_ij| / a^F_ii` on the finest level (one pass; it is
+//!    exactly 2 for the weakly diagonally dominant fine matrix and close to the true value
+//!    there), and 1.1 × a 10-step Lanczos estimate on the coarser levels, where the Galerkin
+//!    operators have positive off-diagonals and Gershgorin overestimates `ρ` by ≈ 35 %.
 //! 5. **Galerkin coarse operator** `A_c = Pᵀ A P`, computed as `R (A P)` with `R = Pᵀ` by two
 //!    row-wise sparse products (Gustavson: a dense accumulator per worker, rows in parallel,
 //!    each row accumulated in a fixed order, so the result is bit-identical for any number of
 //!    threads), columns sorted.
-//! 6. Coarsening stops when a level has at most [`AmgOptions::coarse_size`] rows, after
-//!    [`AmgOptions::max_levels`] levels, or when aggregation no longer reduces the size. The
-//!    **coarsest level** is solved exactly by a dense Cholesky factorisation `A_L = L Lᵀ`; if
-//!    the factorisation meets a non-positive pivot (matrix not numerically SPD), or the level
-//!    is too large for a dense factorisation, a fixed number of damped-Jacobi sweeps from zero
-//!    is used instead.
+//!
+//! Coarsening stops when a level has at most [`AmgOptions::coarse_size`] rows, after
+//! [`AmgOptions::max_levels`] levels, or when aggregation no longer reduces the size. The
+//! **coarsest level** is solved exactly by a dense Cholesky factorisation `A_L = L Lᵀ`; if the
+//! factorisation meets a non-positive pivot (matrix not numerically SPD), or the level is too
+//! large for a dense factorisation, a fixed number of damped-Jacobi sweeps from zero is used
+//! instead.
 //!
 //! **V-cycle** (`z = M⁻¹ r`, zero initial guess), on level ℓ with right-hand side `b`:
 //! ```text
@@ -39,28 +45,33 @@
 //! x ← x + P x_c                   coarse-grid correction
 //! x ← S^ν(b, x)                   ν post-smoothing sweeps
 //! ```
-//! The smoother is Chebyshev (default) or damped Jacobi, both polynomials in `D⁻¹A` and hence
-//! self-adjoint in the `A` inner product. With the same number of pre- and post-sweeps, `Pᵀ` as
-//! restriction and an exact (or polynomial) coarsest solve, `M⁻¹` is symmetric, and positive
-//! definite because both smoothers are convergent, so it is a valid CG preconditioner.
+//! The smoothers are polynomials in `D⁻¹A` and hence self-adjoint in the `A` inner product.
+//! With the same number of pre- and post-sweeps, `Pᵀ` as restriction and an exact (or
+//! polynomial) coarsest solve, `M⁻¹` is symmetric, and positive definite because the smoothers
+//! are convergent, so it is a valid CG preconditioner.
 //!
-//! * Damped Jacobi: `x ← x + ω_ℓ D⁻¹ (b − A x)` with `ω_ℓ = min(ω, 4/(3 ρ̂_ℓ))`,
-//!   `ω` = [`AmgOptions::smoother_omega`].
-//! * Chebyshev of degree k: the Chebyshev iteration for `D⁻¹ A` on the interval
-//!   `[α ρ̂_ℓ, ρ̂_ℓ]` (α = 0.3), which damps the upper part of the spectrum uniformly.
+//! * Damped Jacobi (default): `x ← x + ω_ℓ D⁻¹ (b − A x)` with `ω_ℓ = 2ω / ρ̂_ℓ`,
+//!   `ω` = [`AmgOptions::smoother_omega`] (0.8: the weight for `ρ(D⁻¹A) = 2`).
+//! * Chebyshev of degree k: the Chebyshev iteration for `D⁻¹A` on `[0.3 ρ̂_ℓ, ρ̂_ℓ]`.
 //!
-//! `ρ̂_ℓ` is the Gershgorin bound `max_i Σ_j |a_ij| / a_ii` of `ρ(D⁻¹ A_ℓ)`.
+//! `ρ̂_ℓ` is the Gershgorin bound `max_i Σ_j |a_ij| / |a_ii|` of `ρ(D⁻¹A_ℓ)`, a true upper bound,
+//! so `ω_ℓ ρ(D⁻¹A_ℓ) ≤ 2ω < 2`. Levels below the finest get one extra Jacobi sweep (one extra
+//! Chebyshev degree) before and after the correction: they are cheap and it saves 10–25 % of
+//! the CG iterations.
 //!
 //! All smoothing, residual and transfer kernels run over row chunks with rayon; every
 //! reduction is done in a fixed order, so setup and application do not depend on the number
 //! of threads.
+//!
+//! The defaults were chosen by measurement at 350 × 350 (see the ignored test
+//! `amg_benchmark`), on the regular particle lattice and on jittered particle clouds.
 
 use super::csr::{Csr, ROW_CHUNK, dot, norm};
 use super::precond::Preconditioner;
 use rayon::prelude::*;
 use std::sync::Mutex;
 
-/// Marks a node that belongs to no aggregate yet.
+/// Marks a node that belongs to no aggregate (not yet, or never for a left-out isolated node).
 const UNAGGREGATED: u32 = u32::MAX;
 
 /// The coarsest level is factorised densely only up to `max(4 · coarse_size, 1000)` rows;
@@ -73,24 +84,29 @@ const COARSE_JACOBI_SWEEPS: usize = 10;
 /// Safety factor applied to Lanczos estimates of `λ_max(D⁻¹A)` (which are from below).
 const LANCZOS_SAFETY: f64 = 1.1;
 
-/// Parameters of the SA-AMG hierarchy and V-cycle.
+/// Parameters of the SA-AMG hierarchy and V-cycle. The defaults were measured to minimise
+/// setup + solve time (see the module documentation).
 #[derive(Clone, Debug)]
 pub struct AmgOptions {
     /// Strength threshold θ: `j` is a strong neighbour of `i` when `|a_ij| ≥ θ √|a_ii a_jj|`.
+    /// Default 0.05 (on irregular particle clouds 0.08 and above lose strong connections
+    /// and converge more slowly).
     pub strength_threshold: f64,
-    /// Maximum number of levels, the finest included.
+    /// Maximum number of levels, the finest included. Default 20.
     pub max_levels: usize,
     /// A level with at most this many rows is the coarsest one and is solved directly.
+    /// Default 400.
     pub coarse_size: usize,
-    /// Smoothing sweeps before the coarse-grid correction.
+    /// Smoothing sweeps before the coarse-grid correction. Default 1.
     pub presmooth: usize,
     /// Smoothing sweeps after the coarse-grid correction; must equal `presmooth` for the
-    /// V-cycle to be symmetric (required by CG).
+    /// V-cycle to be symmetric (required by CG). Default 1.
     pub postsmooth: usize,
     /// Damped-Jacobi weight ω for a level with `ρ(D⁻¹A) = 2`; a level with spectral-radius
-    /// estimate `ρ̂` uses `2ω/ρ̂` (only used by [`Smoother::Jacobi`]).
+    /// bound `ρ̂` uses `2ω/ρ̂`. Must be below 1 for the smoother to be convergent. Only used by
+    /// [`Smoother::Jacobi`]. Default 0.8.
     pub smoother_omega: f64,
-    /// The relaxation used on every level but the coarsest.
+    /// The relaxation used on every level but the coarsest. Default [`Smoother::Jacobi`].
     pub smoother: Smoother,
 }
 
@@ -107,33 +123,39 @@ pub enum Smoother {
 impl Default for AmgOptions {
     fn default() -> Self {
         AmgOptions {
-            strength_threshold: 0.08,
+            strength_threshold: 0.05,
             max_levels: 20,
             coarse_size: 400,
             presmooth: 1,
             postsmooth: 1,
-            smoother_omega: 2.0 / 3.0,
-            smoother: Smoother::Chebyshev(2),
+            smoother_omega: 0.8,
+            smoother: Smoother::Jacobi,
         }
     }
 }
 
-/// Setup choices that are not part of the public options; the tests vary them to measure.
+/// Setup choices that are not part of the public options; `amg_benchmark` (study `knobs`)
+/// varies them. The defaults are the measured best.
 #[derive(Clone, Copy, Debug)]
 struct Knobs {
-    /// Smooth the prolongator with the filtered matrix `A_F` instead of `A`.
+    /// Smooth the prolongator with the filtered matrix `A_F` instead of `A` (same iterations,
+    /// 25 % cheaper setup).
     filter: bool,
-    /// Lanczos steps for the smoother's `ρ(D⁻¹A)`; 0 selects the Gershgorin bound.
+    /// Lanczos steps for the smoother's `ρ(D⁻¹A)`; 0 selects the Gershgorin bound (Lanczos
+    /// made no difference).
     rho_smoother: usize,
-    /// Lanczos steps for the prolongator's `ρ(D_F⁻¹A_F)`; 0 selects the Gershgorin bound.
+    /// Lanczos steps for the prolongator's `ρ(D_F⁻¹A_F)`; 0 selects the Gershgorin bound
+    /// (Lanczos on the coarse levels: 14 instead of 17–18 iterations).
     rho_prolongator: usize,
     /// Lower end of the Chebyshev interval as a fraction α of its upper end.
     cheb_lower: f64,
-    /// Lanczos estimates (if requested above) only on levels `l ≥ lanczos_from_level`.
+    /// Lanczos estimates (if requested above) only on levels `l ≥ lanczos_from_level` (on the
+    /// finest level they cost ≈ 14 ms for at most one iteration).
     lanczos_from_level: usize,
-    /// Strength threshold on level `l` is `θ · theta_decay^l`.
+    /// Strength threshold on level `l` is `θ · theta_decay^l` (decay made no difference).
     theta_decay: f64,
-    /// Extra Chebyshev degree (or Jacobi sweeps) on levels `l ≥ 1`.
+    /// Extra Chebyshev degree (or Jacobi sweeps) on levels `l ≥ 1` (14 instead of 17–19
+    /// iterations for ≈ 7 % more work per iteration).
     coarse_extra: usize,
 }
 
@@ -145,8 +167,8 @@ impl Default for Knobs {
             rho_prolongator: 10,
             cheb_lower: 0.3,
             lanczos_from_level: 1,
-            theta_decay: 0.5,
-            coarse_extra: 0,
+            theta_decay: 1.0,
+            coarse_extra: 1,
         }
     }
 }
@@ -222,14 +244,12 @@ impl Amg {
         let mut levels: Vec<Level> = Vec::new();
         // The finest level needs its own copy of `a`; the copy (memory bound) overlaps the
         // sequential aggregation of the first level.
-        let (setup, copy) = rayon::join(|| coarsen(a, 0, opts, &knobs), || a.clone());
-        let (mut a_level, mut setup) = (copy, setup);
+        let (mut setup, mut a_level) = rayon::join(|| coarsen(a, 0, opts, &knobs), || a.clone());
         loop {
-            let next = setup.next.take();
-            let (transfer, coarse_a) = match next {
-                Some((t, c)) => (Some(t), Some(c)),
-                None => (None, None),
-            };
+            let (transfer, coarse_a) = setup
+                .next
+                .take()
+                .map_or((None, None), |(t, c)| (Some(t), Some(c)));
             levels.push(Level {
                 a: a_level,
                 inv_diag: setup.inv_diag,
@@ -443,32 +463,18 @@ fn coarsen(a: &Csr, l: usize, opts: &AmgOptions, knobs: &Knobs) -> LevelSetup {
     }
     let theta = opts.strength_threshold * knobs.theta_decay.powi(l as i32);
     let af = strength(a, &diag, theta);
-    let (agg, nagg) = aggregate(&af);
+    let (agg, nagg) = aggregate(a, &af);
     if nagg == 0 || nagg >= n {
         return setup;
     }
     let t = tentative_prolongator(&agg, nagg);
-    let p = if knobs.filter {
-        smooth_prolongator(
-            &af,
-            &t,
-            if lanczos_here {
-                knobs.rho_prolongator
-            } else {
-                0
-            },
-        )
+    let smoothing_matrix = if knobs.filter { &af } else { a };
+    let steps = if lanczos_here {
+        knobs.rho_prolongator
     } else {
-        smooth_prolongator(
-            a,
-            &t,
-            if lanczos_here {
-                knobs.rho_prolongator
-            } else {
-                0
-            },
-        )
+        0
     };
+    let p = smooth_prolongator(smoothing_matrix, &t, steps);
     let (r, ac) = galerkin(a, &p);
     setup.next = Some((Transfer { p, r }, ac));
     setup
@@ -528,44 +534,52 @@ fn strength(a: &Csr, diag: &[f64], theta: f64) -> Csr {
                     .sum::<usize>();
             }
         });
-    fill_rows(n, a.ncols, &counts, |i, idx, val| {
-        let (cols, vals) = a.row(i);
-        let mut lumped = 0.0;
-        let mut diag_pos = usize::MAX;
-        let mut len = 0;
-        for (&j, &v) in cols.iter().zip(vals) {
-            let ju = j as usize;
-            if ju == i {
-                diag_pos = len;
-                idx[len] = j;
-                val[len] = v;
-                len += 1;
-            } else if strong(i, ju, v) {
-                idx[len] = j;
-                val[len] = v;
-                len += 1;
-            } else {
-                lumped += v;
+    fill_rows(
+        n,
+        a.ncols,
+        &counts,
+        || (),
+        |_, i, idx, val| {
+            let (cols, vals) = a.row(i);
+            let mut lumped = 0.0;
+            let mut diag_pos = usize::MAX;
+            let mut len = 0;
+            for (&j, &v) in cols.iter().zip(vals) {
+                let ju = j as usize;
+                if ju == i {
+                    diag_pos = len;
+                    idx[len] = j;
+                    val[len] = v;
+                    len += 1;
+                } else if strong(i, ju, v) {
+                    idx[len] = j;
+                    val[len] = v;
+                    len += 1;
+                } else {
+                    lumped += v;
+                }
             }
-        }
-        if diag_pos == usize::MAX {
-            // No stored diagonal: insert one holding the lumped weak entries.
-            let pos = idx[..len].partition_point(|&j| (j as usize) < i);
-            idx.copy_within(pos..len, pos + 1);
-            val.copy_within(pos..len, pos + 1);
-            idx[pos] = i as u32;
-            val[pos] = lumped;
-        } else {
-            val[diag_pos] += lumped;
-        }
-    })
+            if diag_pos == usize::MAX {
+                // No stored diagonal: insert one holding the lumped weak entries.
+                let pos = idx[..len].partition_point(|&j| (j as usize) < i);
+                idx.copy_within(pos..len, pos + 1);
+                val.copy_within(pos..len, pos + 1);
+                idx[pos] = i as u32;
+                val[pos] = lumped;
+            } else {
+                val[diag_pos] += lumped;
+            }
+        },
+    )
 }
 
 /// Builds a CSR matrix with the given row lengths, filling the rows in parallel:
-/// `fill(i, idx, val)` writes row `i` (sorted columns) into slices of exactly that length.
-fn fill_rows<F>(nrows: usize, ncols: usize, lengths: &[usize], fill: F) -> Csr
+/// `fill(state, i, idx, val)` writes row `i` (sorted columns) into slices of exactly that
+/// length; `state` is per-worker scratch made by `init`.
+fn fill_rows<S, I, F>(nrows: usize, ncols: usize, lengths: &[usize], init: I, fill: F) -> Csr
 where
-    F: Fn(usize, &mut [u32], &mut [f64]) + Sync,
+    I: Fn() -> S + Sync + Send,
+    F: Fn(&mut S, usize, &mut [u32], &mut [f64]) + Sync + Send,
 {
     let mut indptr = Vec::with_capacity(nrows + 1);
     indptr.push(0);
@@ -588,13 +602,15 @@ where
         irest = it;
         vrest = vt;
     }
-    pieces.into_par_iter().for_each(|(lo, hi, is, vs)| {
-        let base = indptr[lo];
-        for i in lo..hi {
-            let (a, b) = (indptr[i] - base, indptr[i + 1] - base);
-            fill(i, &mut is[a..b], &mut vs[a..b]);
-        }
-    });
+    pieces
+        .into_par_iter()
+        .for_each_init(&init, |state, (lo, hi, is, vs)| {
+            let base = indptr[lo];
+            for i in lo..hi {
+                let (a, b) = (indptr[i] - base, indptr[i + 1] - base);
+                fill(state, i, &mut is[a..b], &mut vs[a..b]);
+            }
+        });
     Csr {
         nrows,
         ncols,
@@ -608,11 +624,16 @@ where
 /// in row order:
 /// 1. a node whose strong neighbours `N_i` are all free becomes a root: `𝒜 = {i} ∪ N_i`;
 /// 2. a node left over joins the pass-1 aggregate of its strongest neighbour (max `|a_ij|`);
-/// 3. a node still free forms an aggregate with its free strong neighbours (a node without
-///    strong neighbours becomes a singleton).
+/// 3. a node still free forms an aggregate with its free strong neighbours.
 ///
-/// Returns the aggregate of every node and the number of aggregates.
-fn aggregate(af: &Csr) -> (Vec<u32>, usize) {
+/// A node without strong neighbours is *isolated*: if its row of `a` is strongly diagonally
+/// dominant, `Σ_{j≠i} |a_ij| ≤ ½ |a_ii|` (e.g. a particle surrounded by Dirichlet neighbours),
+/// the smoother alone resolves it and it stays out of every aggregate (a zero row of `T`);
+/// otherwise it becomes a singleton aggregate.
+///
+/// Returns the aggregate of every node ([`UNAGGREGATED`] for left-out nodes) and the number
+/// of aggregates.
+fn aggregate(a: &Csr, af: &Csr) -> (Vec<u32>, usize) {
     let n = af.nrows;
     let mut agg = vec![UNAGGREGATED; n];
     let mut nagg: u32 = 0;
@@ -648,12 +669,26 @@ fn aggregate(af: &Csr) -> (Vec<u32>, usize) {
         agg[i] = best.0;
     }
 
-    // Pass 3: new aggregates from what is left (singletons for isolated nodes).
+    // Pass 3: new aggregates from what is left.
     for i in 0..n {
         if agg[i] != UNAGGREGATED {
             continue;
         }
         let (cols, _) = af.row(i);
+        if cols.len() <= 1 {
+            let (acols, avals) = a.row(i);
+            let (mut diag, mut off) = (0.0, 0.0);
+            for (&j, &v) in acols.iter().zip(avals) {
+                if j as usize == i {
+                    diag = v.abs();
+                } else {
+                    off += v.abs();
+                }
+            }
+            if off <= 0.5 * diag {
+                continue;
+            }
+        }
         agg[i] = nagg;
         for &j in cols {
             if agg[j as usize] == UNAGGREGATED {
@@ -667,25 +702,29 @@ fn aggregate(af: &Csr) -> (Vec<u32>, usize) {
 
 /// Tentative prolongator from the aggregates: `T_iJ = 1/√|𝒜_J|` for `i ∈ 𝒜_J` (the constant
 /// near-null-space vector restricted to each aggregate, columns of unit norm: `TᵀT = I`).
+/// Rows of nodes in no aggregate are empty.
 fn tentative_prolongator(agg: &[u32], nagg: usize) -> Csr {
     let mut size = vec![0u32; nagg];
-    for &g in agg {
+    for &g in agg.iter().filter(|&&g| g != UNAGGREGATED) {
         size[g as usize] += 1;
     }
     let scale: Vec<f64> = size.iter().map(|&s| 1.0 / (s as f64).sqrt()).collect();
-    Csr {
-        nrows: agg.len(),
-        ncols: nagg,
-        indptr: (0..=agg.len()).collect(),
-        indices: agg.to_vec(),
-        values: agg.iter().map(|&g| scale[g as usize]).collect(),
+    let mut t = Csr::with_capacity(agg.len(), nagg, agg.len());
+    for &g in agg {
+        if g != UNAGGREGATED {
+            t.indices.push(g);
+            t.values.push(scale[g as usize]);
+        }
+        t.indptr.push(t.indices.len());
     }
+    t
 }
 
 /// Smoothed prolongator `P = (I − ω D⁻¹ M) T` with `ω = 4 / (3 ρ(D⁻¹M))`, where `M` is the
 /// filtered matrix `A_F` (or `A`) and `D = diag(M)`. `ρ` is the Gershgorin bound
-/// (`lanczos_steps == 0`) or a Lanczos estimate. `T` has one entry per row, so row `i` of `P`,
-/// `P_i = T_i − (ω/m_ii) Σ_j m_ij T_j`, gathers the few aggregates around `i`.
+/// (`lanczos_steps == 0`) or a Lanczos estimate. `T` has at most one entry per row, so row `i`
+/// of `P`, `P_i = (1 − ω) T_i − (ω/m_ii) Σ_{j≠i} m_ij T_j`, gathers the few aggregates
+/// around `i`.
 fn smooth_prolongator(m: &Csr, t: &Csr, lanczos_steps: usize) -> Csr {
     let (diag, gersh) = diagonal_and_gershgorin(m);
     let inv_diag: Vec<f64> = diag
@@ -704,26 +743,27 @@ fn smooth_prolongator(m: &Csr, t: &Csr, lanczos_steps: usize) -> Csr {
         || Accumulator::new(t.ncols),
         |acc, i, idx, val| {
             if inv_diag[i] == 0.0 {
-                // No usable diagonal (an isolated node): keep the tentative row.
-                idx.push(t.indices[i]);
-                val.push(t.values[i]);
+                // No usable diagonal: keep the tentative row.
+                let (tc, tv) = t.row(i);
+                idx.extend_from_slice(tc);
+                val.extend_from_slice(tv);
                 return;
             }
             let s = omega * inv_diag[i];
             let (cols, vals) = m.row(i);
-            acc.add_all(cols.iter().zip(vals).map(|(&j, &v)| {
+            for (&j, &v) in cols.iter().zip(vals) {
                 let j = j as usize;
                 let c = if j == i { 1.0 - omega } else { -s * v };
-                (t.indices[j], c * t.values[j])
-            }));
+                let (tc, tv) = t.row(j);
+                acc.add_all(tc.iter().zip(tv).map(|(&g, &x)| (g, c * x)));
+            }
             acc.drain_into(idx, val);
         },
     )
 }
 
-/// Dense accumulator of one sparse row, reused across the rows handled by one worker.
-/// Adding is branch-free: every column is written to `cols`, but the length only advances the
-/// first time a column is seen.
+/// Dense accumulator of one sparse row, reused across the rows handled by one worker:
+/// `values` holds the row densely, `used`/`cols` record which columns were touched.
 struct Accumulator {
     values: Vec<f64>,
     used: Vec<bool>,
@@ -736,7 +776,7 @@ impl Accumulator {
         Accumulator {
             values: vec![0.0; ncols],
             used: vec![false; ncols],
-            cols: vec![0; ncols + 1],
+            cols: vec![0; ncols],
             len: 0,
         }
     }
@@ -748,9 +788,11 @@ impl Accumulator {
         let mut len = self.len;
         for (j, v) in terms {
             let ju = j as usize;
-            cols[len] = j;
-            len += !used[ju] as usize;
-            used[ju] = true;
+            if !used[ju] {
+                used[ju] = true;
+                cols[len] = j;
+                len += 1;
+            }
             values[ju] += v;
         }
         self.len = len;
@@ -1251,10 +1293,6 @@ mod tests {
         a
     }
 
-    pub(super) fn lattice_pub(n: usize) -> Csr {
-        lattice(n)
-    }
-
     /// 5-point Laplacian on an `n × n` grid with Dirichlet boundary on all sides.
     fn poisson5(n: usize) -> Csr {
         let mut t = Vec::new();
@@ -1349,46 +1387,52 @@ mod tests {
 
     #[test]
     fn amg_cg_converges_much_faster_than_jacobi() {
-        let a = lattice(120);
-        let b = lcg_vector(a.nrows, 7);
-        let amg = Amg::new(&a, &AmgOptions::default());
-        let (x, it_amg) = pcg(&a, &b, &amg, 1e-8, 1000);
-        let (_, it_jac) = pcg(&a, &b, &Jacobi::new(&a), 1e-8, 5000);
-        let res = relative_residual(&a, &b, &x);
-        eprintln!("AMG {it_amg} iterations, Jacobi {it_jac}, residual {res:.2e}");
-        assert!(it_amg < 40, "AMG-CG took {it_amg} iterations");
-        assert!(5 * it_amg <= it_jac, "AMG {it_amg} vs Jacobi {it_jac}");
-        assert!(res <= 1e-8, "residual {res}");
+        // The regular lattice and an irregular (jittered) particle cloud.
+        for a in [lattice(120), particles(120, 0.3)] {
+            let b = lcg_vector(a.nrows, 7);
+            let amg = Amg::new(&a, &AmgOptions::default());
+            let (x, it_amg) = pcg(&a, &b, &amg, 1e-8, 1000);
+            let (_, it_jac) = pcg(&a, &b, &Jacobi::new(&a), 1e-8, 5000);
+            let res = relative_residual(&a, &b, &x);
+            eprintln!("AMG {it_amg} iterations, Jacobi {it_jac}, residual {res:.2e}");
+            assert!(it_amg < 40, "AMG-CG took {it_amg} iterations");
+            assert!(5 * it_amg <= it_jac, "AMG {it_amg} vs Jacobi {it_jac}");
+            assert!(res <= 1e-8, "residual {res}");
+        }
     }
 
     #[test]
     fn amg_vcycle_is_symmetric_and_positive() {
-        let a = lattice(60);
-        for smoother in [Smoother::Chebyshev(2), Smoother::Jacobi] {
-            for sweeps in [1, 2] {
-                let opts = AmgOptions {
-                    smoother,
-                    presmooth: sweeps,
-                    postsmooth: sweeps,
-                    coarse_size: 50,
-                    ..AmgOptions::default()
-                };
-                let amg = Amg::new(&a, &opts);
-                assert!(amg.levels() >= 3);
-                let u = lcg_vector(a.nrows, 1);
-                let v = lcg_vector(a.nrows, 2);
-                let (mut mu, mut mv) = (vec![0.0; a.nrows], vec![0.0; a.nrows]);
-                amg.apply(&u, &mut mu);
-                amg.apply(&v, &mut mv);
-                let (muv, umv) = (dot(&mu, &v), dot(&u, &mv));
-                let scale = (dot(&mu, &mu) * dot(&v, &v)).sqrt();
-                assert!(
-                    (muv - umv).abs() <= 1e-10 * scale,
-                    "{muv} vs {umv} ({smoother:?})"
-                );
-                assert!(dot(&u, &mu) > 0.0);
-                assert!(dot(&v, &mv) > 0.0);
-            }
+        for (a, smoother, sweeps) in [
+            (lattice(60), Smoother::Jacobi, 1),
+            (lattice(60), Smoother::Jacobi, 2),
+            (lattice(60), Smoother::Chebyshev(2), 1),
+            (lattice(60), Smoother::Chebyshev(3), 2),
+            (particles(60, 0.3), Smoother::Jacobi, 1),
+            (particles(60, 0.3), Smoother::Chebyshev(2), 1),
+        ] {
+            let opts = AmgOptions {
+                smoother,
+                presmooth: sweeps,
+                postsmooth: sweeps,
+                coarse_size: 50,
+                ..AmgOptions::default()
+            };
+            let amg = Amg::new(&a, &opts);
+            assert!(amg.levels() >= 3);
+            let u = lcg_vector(a.nrows, 1);
+            let v = lcg_vector(a.nrows, 2);
+            let (mut mu, mut mv) = (vec![0.0; a.nrows], vec![0.0; a.nrows]);
+            amg.apply(&u, &mut mu);
+            amg.apply(&v, &mut mv);
+            let (muv, umv) = (dot(&mu, &v), dot(&u, &mv));
+            let scale = (dot(&mu, &mu) * dot(&v, &v)).sqrt();
+            assert!(
+                (muv - umv).abs() <= 1e-10 * scale,
+                "{muv} vs {umv} ({smoother:?})"
+            );
+            assert!(dot(&u, &mu) > 0.0);
+            assert!(dot(&v, &mv) > 0.0);
         }
     }
 
@@ -1459,7 +1503,7 @@ mod tests {
         // orthonormal columns.
         let t = {
             let (diag, _) = diagonal_and_gershgorin(&a);
-            let (agg, nagg) = aggregate(&strength(&a, &diag, 0.08));
+            let (agg, nagg) = aggregate(&a, &strength(&a, &diag, 0.05));
             assert!(agg.iter().all(|&g| (g as usize) < nagg));
             tentative_prolongator(&agg, nagg)
         };
@@ -1483,9 +1527,16 @@ mod tests {
                 .build()
                 .unwrap()
                 .install(|| {
+                    let cheb = AmgOptions {
+                        smoother: Smoother::Chebyshev(2),
+                        ..AmgOptions::default()
+                    };
                     let amg = Amg::new(&a, &AmgOptions::default());
                     let mut z = vec![0.0; a.nrows];
                     amg.apply(&b, &mut z);
+                    let mut zc = vec![0.0; a.nrows];
+                    Amg::new(&a, &cheb).apply(&b, &mut zc);
+                    z.extend_from_slice(&zc);
                     let mats: Vec<(Vec<usize>, Vec<u32>, Vec<u64>)> = amg
                         .levels
                         .iter()
@@ -1520,6 +1571,70 @@ mod tests {
     }
 
     #[test]
+    fn amg_isolated_nodes_are_left_out_or_singletons() {
+        // A lattice in which every 7th node is almost decoupled (couplings scaled by 0.01,
+        // diagonal kept: strongly diagonally dominant) and node 0 is fully decoupled.
+        let mut a = lattice(60);
+        let weak = |i: usize| i % 7 == 3;
+        for i in 0..a.nrows {
+            let (lo, hi) = (a.indptr[i], a.indptr[i + 1]);
+            for k in lo..hi {
+                let j = a.indices[k] as usize;
+                if j != i && (weak(i) || weak(j)) {
+                    a.values[k] *= 0.01;
+                }
+                if j != i && (i == 0 || j == 0) {
+                    a.values[k] = 0.0;
+                }
+            }
+        }
+        let (diag, _) = diagonal_and_gershgorin(&a);
+        let (agg, _) = aggregate(&a, &strength(&a, &diag, 0.05));
+        assert_eq!(agg[0], UNAGGREGATED);
+        assert!(
+            (0..a.nrows)
+                .filter(|&i| weak(i))
+                .all(|i| agg[i] == UNAGGREGATED)
+        );
+        let amg = Amg::new(
+            &a,
+            &AmgOptions {
+                coarse_size: 50,
+                ..AmgOptions::default()
+            },
+        );
+        let b = lcg_vector(a.nrows, 9);
+        let (x, it) = pcg(&a, &b, &amg, 1e-8, 200);
+        assert!(it < 40, "{it} iterations");
+        assert!(relative_residual(&a, &b, &x) <= 1e-8);
+
+        // A node weakly coupled to many others without being diagonally dominant becomes a
+        // singleton aggregate.
+        let m = 12;
+        let grid = poisson5(m);
+        let n = grid.nrows + 1;
+        let mut t: Vec<(usize, usize, f64)> = Vec::new();
+        for i in 0..grid.nrows {
+            let (c, v) = grid.row(i);
+            for (&j, &x) in c.iter().zip(v) {
+                t.push((i, j as usize, x));
+            }
+        }
+        let hub = n - 1;
+        for j in 0..40 {
+            t.push((hub, j, -0.1));
+            t.push((j, hub, -0.1));
+            t.push((j, j, 0.1));
+        }
+        t.push((hub, hub, 4.01));
+        let h = Csr::from_triplets(n, n, &t);
+        let (diag, _) = diagonal_and_gershgorin(&h);
+        let (agg, _) = aggregate(&h, &strength(&h, &diag, 0.05));
+        assert_ne!(agg[hub], UNAGGREGATED);
+        assert_eq!(agg.iter().filter(|&&g| g == agg[hub]).count(), 1);
+    }
+
+    #[test]
     fn amg_small_matrix_is_solved_exactly_by_the_coarse_solver() {
         let a = poisson5(8);
         let amg = Amg::new(&a, &AmgOptions::default());
@@ -1528,6 +1643,13 @@ mod tests {
         let mut x = vec![0.0; a.nrows];
         amg.apply(&b, &mut x);
         assert!(relative_residual(&a, &b, &x) < 1e-13);
+        // Degenerate sizes.
+        let one = Csr::from_triplets(1, 1, &[(0, 0, 2.0)]);
+        let mut z = [0.0];
+        Amg::new(&one, &AmgOptions::default()).apply(&[3.0], &mut z);
+        assert!((z[0] - 1.5).abs() < 1e-15);
+        let empty = Csr::from_triplets(0, 0, &[]);
+        Amg::new(&empty, &AmgOptions::default()).apply(&[], &mut []);
     }
 
     /// Setup and CG+AMG timings at 350×350 (2 threads); run with
@@ -1567,82 +1689,73 @@ mod tests {
             let mut configs: Vec<(AmgOptions, Knobs)> = Vec::new();
             match study.as_str() {
                 "knobs" => {
-                    for theta in [0.02, 0.08] {
-                        for smoother in [Smoother::Jacobi, Smoother::Chebyshev(2)] {
-                            for filter in [true, false] {
-                                for (rs, rp) in [(0, 0), (10, 0), (0, 10)] {
-                                    let k = Knobs {
-                                        filter,
-                                        rho_smoother: rs,
-                                        rho_prolongator: rp,
-                                        ..k0
-                                    };
-                                    let o = AmgOptions {
-                                        strength_threshold: theta,
-                                        smoother,
-                                        ..base.clone()
-                                    };
-                                    configs.push((o, k));
-                                }
-                            }
-                        }
-                    }
-                    for cheb_lower in [0.1, 0.2, 0.4, 0.5] {
-                        configs.push((base.clone(), Knobs { cheb_lower, ..k0 }));
-                    }
-                }
-                "quality" => {
-                    for theta in [0.03, 0.05, 0.08] {
-                        for theta_decay in [1.0, 0.5] {
-                            for smoother in [Smoother::Jacobi, Smoother::Chebyshev(2)] {
-                                let o = AmgOptions {
-                                    strength_threshold: theta,
+                    let variants = [
+                        k0,
+                        Knobs {
+                            filter: false,
+                            ..k0
+                        },
+                        Knobs {
+                            rho_prolongator: 0,
+                            ..k0
+                        },
+                        Knobs {
+                            lanczos_from_level: 0,
+                            ..k0
+                        },
+                        Knobs {
+                            rho_smoother: 10,
+                            ..k0
+                        },
+                        Knobs {
+                            theta_decay: 0.5,
+                            ..k0
+                        },
+                        Knobs {
+                            coarse_extra: 0,
+                            ..k0
+                        },
+                    ];
+                    for smoother in [Smoother::Jacobi, Smoother::Chebyshev(2)] {
+                        for k in variants {
+                            configs.push((
+                                AmgOptions {
                                     smoother,
                                     ..base.clone()
-                                };
-                                configs.push((o, Knobs { theta_decay, ..k0 }));
-                            }
+                                },
+                                k,
+                            ));
                         }
                     }
-                }
-                "final" => {
-                    let k1 = Knobs {
-                        theta_decay: 1.0,
-                        ..k0
-                    };
-                    for (smoother, omega, extra) in [
-                        (Smoother::Chebyshev(2), 2.0 / 3.0, 0),
-                        (Smoother::Jacobi, 2.0 / 3.0, 0),
-                        (Smoother::Jacobi, 2.0 / 3.0, 1),
-                        (Smoother::Jacobi, 0.8, 0),
-                        (Smoother::Jacobi, 0.8, 1),
-                        (Smoother::Jacobi, 0.9, 1),
-                    ] {
-                        let o = AmgOptions {
-                            strength_threshold: 0.05,
-                            smoother,
-                            smoother_omega: omega,
-                            ..base.clone()
-                        };
+                    for omega in [2.0 / 3.0, 0.9] {
                         configs.push((
-                            o,
-                            Knobs {
-                                coarse_extra: extra,
-                                ..k1
+                            AmgOptions {
+                                smoother_omega: omega,
+                                ..base.clone()
                             },
+                            k0,
                         ));
                     }
                 }
+                "defaults" => {
+                    configs.push((base.clone(), k0));
+                    configs.push((
+                        AmgOptions {
+                            smoother: Smoother::Chebyshev(2),
+                            ..base.clone()
+                        },
+                        k0,
+                    ));
+                }
                 "coarse" => {
                     for coarse_size in [50, 100, 200, 400, 800] {
-                        for smoother in [Smoother::Jacobi, Smoother::Chebyshev(2)] {
-                            let o = AmgOptions {
+                        configs.push((
+                            AmgOptions {
                                 coarse_size,
-                                smoother,
                                 ..base.clone()
-                            };
-                            configs.push((o, k0));
-                        }
+                            },
+                            k0,
+                        ));
                     }
                 }
                 _ => {
@@ -1670,11 +1783,85 @@ mod tests {
         });
     }
 
+    /// Busy fraction of all CPUs over `ms` milliseconds, from `/proc/stat`.
+    fn cpu_busy(ms: u64) -> f64 {
+        let sample = || -> (u64, u64) {
+            let s = std::fs::read_to_string("/proc/stat").unwrap_or_default();
+            let f: Vec<u64> = s
+                .lines()
+                .next()
+                .unwrap_or("")
+                .split_whitespace()
+                .skip(1)
+                .filter_map(|x| x.parse().ok())
+                .collect();
+            let idle = f.get(3).copied().unwrap_or(0) + f.get(4).copied().unwrap_or(0);
+            (f.iter().take(8).sum(), idle)
+        };
+        let (t0, i0) = sample();
+        std::thread::sleep(std::time::Duration::from_millis(ms));
+        let (t1, i1) = sample();
+        if t1 == t0 {
+            0.0
+        } else {
+            1.0 - (i1 - i0) as f64 / (t1 - t0) as f64
+        }
+    }
+
+    /// Waits (up to a minute) until the other processes on the machine leave the CPUs idle,
+    /// so that the timings below are not disturbed.
+    fn wait_quiet() {
+        for _ in 0..120 {
+            if cpu_busy(500) < 0.08 {
+                return;
+            }
+        }
+    }
+
     fn bench_table(a: &Csr, b: &[f64], configs: &[(AmgOptions, Knobs)]) {
         let reps: usize = std::env::var("AMG_BENCH_REPS")
             .ok()
             .and_then(|s| s.parse().ok())
             .unwrap_or(5);
+        // A matrix–vector product as a probe of machine load: a timing is kept only if the
+        // probe before and after it is within 15 % of the quiet value.
+        let probe = || {
+            let x = vec![1.0; a.nrows];
+            let mut y = vec![0.0; a.nrows];
+            (0..5)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    a.matvec(&x, &mut y);
+                    t0.elapsed().as_secs_f64()
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        wait_quiet();
+        let quiet = (0..10).map(|_| probe()).fold(f64::INFINITY, f64::min);
+        // CPU ticks of (all processes busy, this process, total) since boot.
+        let ticks = || -> (u64, u64, u64) {
+            let s = std::fs::read_to_string("/proc/stat").unwrap_or_default();
+            let f: Vec<u64> = s
+                .lines()
+                .next()
+                .unwrap_or("")
+                .split_whitespace()
+                .skip(1)
+                .take(8)
+                .filter_map(|x| x.parse().ok())
+                .collect();
+            let total: u64 = f.iter().sum();
+            let idle = f.get(3).copied().unwrap_or(0) + f.get(4).copied().unwrap_or(0);
+            let me = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+            let rest = &me[me.rfind(')').map_or(0, |p| p + 2)..];
+            let mine: u64 = rest
+                .split_whitespace()
+                .skip(11)
+                .take(2)
+                .filter_map(|x| x.parse::<u64>().ok())
+                .sum();
+            (total - idle, mine, total)
+        };
         eprintln!(
             "{:>5} {:>12} {:>4} {:>2} {:>5} {:>18} {:>7} {:>3} {:>6} {:>3} {:>6} {:>7} {:>7}  sizes",
             "theta",
@@ -1692,26 +1879,41 @@ mod tests {
             "total"
         );
         for (opts, knobs) in configs {
-            let mut setup = f64::INFINITY;
+            let (mut setup, mut solve) = (f64::INFINITY, f64::INFINITY);
+            let mut iters = 0;
             let mut amg = None;
-            for _ in 0..reps {
-                let t0 = Instant::now();
-                let h = Amg::build(a, opts, *knobs);
-                setup = setup.min(t0.elapsed().as_secs_f64() * 1e3);
-                amg = Some(h);
+            let mut clean = false;
+            for _attempt in 0..8 {
+                wait_quiet();
+                let before = probe();
+                let t_start = ticks();
+                for _ in 0..reps {
+                    let t0 = Instant::now();
+                    let h = Amg::build(a, opts, *knobs);
+                    setup = setup.min(t0.elapsed().as_secs_f64() * 1e3);
+                    amg = Some(h);
+                }
+                let h = amg.as_ref().unwrap();
+                for _ in 0..reps.div_ceil(2) {
+                    let t0 = Instant::now();
+                    let (x, it) = pcg(a, b, h, 1e-8, 500);
+                    solve = solve.min(t0.elapsed().as_secs_f64() * 1e3);
+                    iters = it;
+                    assert!(relative_residual(a, b, &x) <= 1.01e-8);
+                }
+                let t_end = ticks();
+                // CPU time used by other processes during the attempt.
+                let others = (t_end.0 - t_start.0).saturating_sub(t_end.1 - t_start.1);
+                let capacity = (t_end.2 - t_start.2).max(1);
+                if before.max(probe()) <= 1.15 * quiet && (others as f64) < 0.03 * capacity as f64 {
+                    clean = true;
+                    break;
+                }
             }
             let amg = amg.unwrap();
-            let mut solve = f64::INFINITY;
-            let mut iters = 0;
-            for _ in 0..reps.div_ceil(2) {
-                let t0 = Instant::now();
-                let (x, it) = pcg(a, b, &amg, 1e-8, 500);
-                solve = solve.min(t0.elapsed().as_secs_f64() * 1e3);
-                iters = it;
-                assert!(relative_residual(a, b, &x) <= 1.01e-8);
-            }
             eprintln!(
-                "{:>5.2} {:>12} {:>4.2} {:>2} {:>5} {:>18} {:>7.1} {:>3} {:>6.3} {:>3} {:>6.2} {:>7.1} {:>7.1}  {:?}",
+                "{}{:>4.2} {:>12} {:>4.2} {:>2} {:>5} {:>18} {:>7.1} {:>3} {:>6.3} {:>3} {:>6.2} {:>7.1} {:>7.1}  {:?}",
+                if clean { ' ' } else { '*' },
                 opts.strength_threshold,
                 format!("{:?}", opts.smoother),
                 opts.smoother_omega,
@@ -1738,109 +1940,76 @@ mod tests {
             );
         }
     }
-}
 
-#[cfg(test)]
-mod profile {
-    use super::*;
-    use std::time::Instant;
-
-    fn t<R>(name: &str, mut f: impl FnMut() -> R) -> R {
+    /// Best of `reps` timings of `f`, printed; returns the last result.
+    fn timed<R>(name: &str, reps: usize, mut f: impl FnMut() -> R) -> R {
         let mut best = f64::INFINITY;
-        let mut r = None;
-        let reps: usize = std::env::var("REPS")
-            .ok()
-            .and_then(|s| s.parse().ok())
-            .unwrap_or(7);
+        let mut out = None;
         for _ in 0..reps {
             let t0 = Instant::now();
-            let x = f();
+            out = Some(f());
             best = best.min(t0.elapsed().as_secs_f64() * 1e3);
-            r = Some(x);
         }
-        eprintln!("{name:>20}: {best:7.2} ms");
-        r.unwrap()
+        eprintln!("{name:>22}: {best:7.2} ms");
+        out.unwrap()
     }
 
-    /// Timings of the setup phases of the first level and of one V-cycle at 350×350;
-    /// `THREADS=1 cargo test --release --lib amg_profile -- --ignored --nocapture`.
+    /// Where the setup and V-cycle time goes at 350×350 (2 threads; `AMG_BENCH_JITTER`
+    /// as in [`amg_benchmark`]): `cargo test --release --lib amg_profile -- --ignored
+    /// --nocapture`.
     #[test]
     #[ignore]
     fn amg_profile() {
-        let threads: usize = std::env::var("THREADS")
-            .ok()
-            .and_then(|s| s.parse().ok())
-            .unwrap_or(2);
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
+            .num_threads(2)
             .build()
             .unwrap();
-        eprintln!("--- {threads} threads");
         pool.install(|| {
-            let a = super::tests::lattice_pub(350);
+            let jitter = std::env::var("AMG_BENCH_JITTER")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(0.0);
+            let a = particles(350, jitter);
+            let (opts, knobs, reps) = (AmgOptions::default(), Knobs::default(), 10);
             let x = vec![1.0; a.nrows];
             let mut y = vec![0.0; a.nrows];
-            t("matvec", || a.matvec(&x, &mut y));
-            t("clone", || a.clone());
-            let (diag, _) = t("diag+gershgorin", || diagonal_and_gershgorin(&a));
-            let af = t("strength", || strength(&a, &diag, 0.08));
-            let (agg, nagg) = t("aggregate", || aggregate(&af));
-            let tt = t("tentative", || tentative_prolongator(&agg, nagg));
-            let p = t("smooth_prolongator", || smooth_prolongator(&af, &tt, 0));
-            let r = t("transpose", || p.transpose());
-            let ap = t("spgemm A*P", || spgemm(&a, &p));
-            t("spgemm R*AP", || spgemm(&r, &ap));
-            t("coarsen level 0", || {
-                coarsen(&a, 0, &AmgOptions::default(), &Knobs::default())
+            timed("matvec (reference)", reps, || a.matvec(&x, &mut y));
+            timed("copy of A", reps, || a.clone());
+            let (diag, _) = timed("diagonal, Gershgorin", reps, || diagonal_and_gershgorin(&a));
+            let af = timed("strength (A_F)", reps, || {
+                strength(&a, &diag, opts.strength_threshold)
             });
-            let amg = t("Amg::new", || Amg::new(&a, &AmgOptions::default()));
-            if let CoarseSolver::Cholesky(_) = amg.coarse {
-                let last = &amg.levels.last().unwrap().a;
-                t("cholesky", || DenseCholesky::factor(last));
-            }
+            let (agg, nagg) = timed("aggregate", reps, || aggregate(&a, &af));
+            let t = timed("tentative_prolongator", reps, || {
+                tentative_prolongator(&agg, nagg)
+            });
+            let p = timed("smooth_prolongator", reps, || {
+                smooth_prolongator(&af, &t, 0)
+            });
+            timed("transpose P", reps, || p.transpose());
+            let ap = timed("A P", reps, || spgemm(&a, &p));
+            timed("R (A P)", reps, || spgemm(&p.transpose(), &ap));
+            timed("level 0 total", reps, || coarsen(&a, 0, &opts, &knobs));
+            let amg = timed("Amg::new", reps, || Amg::new(&a, &opts));
+            let last = &amg.levels.last().unwrap().a;
+            timed("dense Cholesky", reps, || DenseCholesky::factor(last));
             let mut z = vec![0.0; a.nrows];
-            t("apply", || amg.apply(&x, &mut z));
-            {
-                let lev = &amg.levels[0];
-                let tr = lev.transfer.as_ref().unwrap();
-                let n = a.nrows;
-                let (mut xx, mut tt, mut ss) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-                let mut bc = vec![0.0; tr.p.ncols];
-                let hi = lev.rho;
-                t("cheb pre (zero)", || {
-                    chebyshev(&lev.a, &lev.inv_diag, 0.3 * hi, hi, 2, &x, &mut xx, &mut tt, &mut ss, true)
-                });
-                t("cheb post", || {
-                    chebyshev(&lev.a, &lev.inv_diag, 0.3 * hi, hi, 2, &x, &mut xx, &mut tt, &mut ss, false)
-                });
-                t("jacobi post", || jacobi(&lev.a, &lev.inv_diag, 0.6, &x, &mut xx, &mut tt, false));
-                t("residual", || residual(&lev.a, &x, &xx, &mut tt));
-                t("restrict", || tr.r.matvec(&tt, &mut bc));
-                t("prolong", || prolong_add(&tr.p, &bc, &mut xx));
+            timed("apply (V-cycle)", reps, || amg.apply(&x, &mut z));
+            timed("apply, work allocated", reps, || {
                 let mut work = amg.alloc_work();
-                let (w1, rest) = work[1..].split_first_mut().unwrap();
-                t("vcycle levels>=1", || {
-                    amg.vcycle(1, &bc, &mut w1.x, &mut w1.t, &mut w1.s, rest)
-                });
-                t("dot", || dot(&x, &tt));
-                t("axpy", || crate::pressure::csr::axpy(0.5, &x, &mut tt));
-            }
+                let (w0, deeper) = work.split_first_mut().unwrap();
+                amg.vcycle(0, &x, &mut z, &mut w0.t, &mut w0.s, deeper);
+            });
             for (l, lev) in amg.levels.iter().enumerate() {
                 let n = lev.a.nrows as f64;
                 eprintln!(
-                    "level {l}: gershgorin {:.3} lanczos(5) {:.3} lanczos(10) {:.3} lanczos(40) {:.3}",
-                    lev.rho,
-                    lanczos_max(&lev.a, &lev.inv_diag, 5) / LANCZOS_SAFETY,
-                    lanczos_max(&lev.a, &lev.inv_diag, 10) / LANCZOS_SAFETY,
-                    lanczos_max(&lev.a, &lev.inv_diag, 40) / LANCZOS_SAFETY
-                );
-                let pn = lev.transfer.as_ref().map_or(0, |t| t.p.nnz());
-                eprintln!(
-                    "level {l}: n {} nnz/row A {:.1} P {:.2} rho {:.3}",
+                    "level {l}: {} rows, {:.1} nnz/row, P {:.2} nnz/row, Gershgorin {:.3}, \
+                     Lanczos(40) {:.3}",
                     lev.a.nrows,
                     lev.a.nnz() as f64 / n,
-                    pn as f64 / n,
-                    lev.rho
+                    lev.transfer.as_ref().map_or(0, |t| t.p.nnz()) as f64 / n,
+                    lev.rho,
+                    lanczos_max(&lev.a, &lev.inv_diag, 40) / LANCZOS_SAFETY
                 );
             }
         });
