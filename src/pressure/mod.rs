@@ -160,57 +160,85 @@ pub fn assemble(
 /// neighbour) and doubles the diagonal of each such group's first row. Returns how many.
 fn pin_floating_groups(m: &mut Csr) -> usize {
     let n = m.nrows;
-    // Union–find over the matrix graph.
-    let mut parent: Vec<u32> = (0..n as u32).collect();
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
-    for i in 0..n {
-        let (c, _) = m.row(i);
-        for &j in c {
-            let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j));
-            if a != b {
-                parent[a.max(b) as usize] = a.min(b);
+    // Rows with a Dirichlet neighbour are strictly dominant: found in parallel.
+    let anchored: Vec<bool> = (0..n)
+        .into_par_iter()
+        .with_min_len(1024)
+        .map(|i| {
+            let (c, v) = m.row(i);
+            let (mut d, mut off) = (0.0, 0.0);
+            for (&j, &a) in c.iter().zip(v) {
+                if j as usize == i {
+                    d = a;
+                } else {
+                    off += a.abs();
+                }
+            }
+            d > off * (1.0 + 1e-12)
+        })
+        .collect();
+    // Everything reachable from an anchored row is anchored: one breadth-first sweep.
+    let mut reached = anchored.clone();
+    let mut queue: Vec<u32> = (0..n as u32).filter(|&i| anchored[i as usize]).collect();
+    while let Some(i) = queue.pop() {
+        for &j in m.row(i as usize).0 {
+            if !reached[j as usize] {
+                reached[j as usize] = true;
+                queue.push(j);
             }
         }
     }
-    let mut anchored = vec![false; n];
-    let mut diag_pos = vec![0usize; n];
-    for i in 0..n {
-        let (c, v) = m.row(i);
-        let mut off = 0.0;
-        let mut d = 0.0;
-        for (k, (&j, &a)) in c.iter().zip(v).enumerate() {
-            if j as usize == i {
-                d = a;
-                diag_pos[i] = m.indptr[i] + k;
-            } else {
-                off += a.abs();
-            }
-        }
-        if d > off * (1.0 + 1e-12) {
-            let root = find(&mut parent, i as u32) as usize;
-            anchored[root] = true;
-        }
-    }
+    // Each remaining group gets its first row tied to P = 0.
     let mut pinned = 0;
-    let mut seen = vec![false; n];
     for i in 0..n {
-        let root = find(&mut parent, i as u32) as usize;
-        if !anchored[root] && !seen[root] {
-            seen[root] = true;
-            let p = diag_pos[i];
-            m.values[p] = if m.values[p] > 0.0 {
-                2.0 * m.values[p]
-            } else {
-                1.0
-            };
-            pinned += 1;
+        if reached[i] {
+            continue;
+        }
+        let (c, _) = m.row(i);
+        let k = c.iter().position(|&j| j as usize == i);
+        let p = m.indptr[i] + k.unwrap_or(0);
+        m.values[p] = if m.values[p] > 0.0 {
+            2.0 * m.values[p]
+        } else {
+            1.0
+        };
+        pinned += 1;
+        // Mark the whole group.
+        reached[i] = true;
+        let mut queue = vec![i as u32];
+        while let Some(a) = queue.pop() {
+            for &b in m.row(a as usize).0 {
+                if !reached[b as usize] {
+                    reached[b as usize] = true;
+                    queue.push(b);
+                }
+            }
         }
     }
     pinned
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floating_groups_are_pinned_once_each() {
+        // Two groups: rows 0–1 touch a Dirichlet neighbour (row 0 strictly dominant); rows 2–3
+        // and row 4 have none.
+        let t = [
+            (0, 0, 3.0),
+            (0, 1, -1.0),
+            (1, 0, -1.0),
+            (1, 1, 1.0),
+            (2, 2, 1.0),
+            (2, 3, -1.0),
+            (3, 2, -1.0),
+            (3, 3, 1.0),
+            (4, 4, 0.0),
+        ];
+        let mut m = Csr::from_triplets(5, 5, &t);
+        assert_eq!(pin_floating_groups(&mut m), 2);
+        assert_eq!(m.diagonal(), vec![3.0, 1.0, 2.0, 1.0, 1.0]);
+    }
 }
