@@ -214,10 +214,19 @@ pub struct TimeSpec {
     /// `output_interval`: simulated time between frames (s); default 0.02.
     #[serde(default = "default_output_interval")]
     pub output_interval: Real,
+    /// `max_courant`: the run stops when a fluid particle with full support (number density at
+    /// least 0.95 n⁰, not on the free surface) has |u|·dt/l0 above this; default 1. Splash and
+    /// jet particles, which fly free and may move faster than l0 per step, are not checked.
+    #[serde(default = "default_max_courant")]
+    pub max_courant: Real,
 }
 
 fn default_output_interval() -> Real {
     0.02
+}
+
+fn default_max_courant() -> Real {
+    1.0
 }
 
 /// `[tank]`: an open rectangular tank whose inner bottom-left corner is the origin.
@@ -509,6 +518,7 @@ impl Case {
         positive("time.dt", t.dt)?;
         positive("time.end", t.end)?;
         positive("time.output_interval", t.output_interval)?;
+        positive("time.max_courant", t.max_courant)?;
         if t.dt > t.end {
             return Err(format!(
                 "time.dt ({}) is longer than time.end ({})",

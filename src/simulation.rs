@@ -278,6 +278,10 @@ impl Simulation {
         let p = &self.particles;
         let (w, h) = (self.case.tank.width, self.case.tank.height);
         let margin = 0.5 * w.max(h) + 10.0 * self.case.particles.l0;
+        let l0 = self.case.particles.l0;
+        let (cmax, dt) = (self.case.time.max_courant, self.case.time.dt);
+        let n_full = 0.95 * self.stepper.reference.n0;
+        let step = self.stepper.steps;
         for i in 0..p.len() {
             let (x, u) = (p.pos[i], p.vel[i]);
             if !(x.x.is_finite()
@@ -287,14 +291,25 @@ impl Simulation {
                 && p.p[i].is_finite())
             {
                 return Err(format!(
-                    "particle {} has a non-finite position, velocity or pressure at t = {:.5} s",
-                    p.id[i], self.t
+                    "step {step}, t = {:.5} s: particle {} has a non-finite position, velocity or pressure",
+                    self.t, p.id[i]
                 ));
             }
             if x.x < -margin || x.x > w + margin || x.y < -margin || x.y > h + 2.0 * margin {
                 return Err(format!(
-                    "particle {} left the domain at ({:.4}, {:.4}) m, t = {:.5} s",
-                    p.id[i], x.x, x.y, self.t
+                    "step {step}, t = {:.5} s: particle {} left the domain at ({:.4}, {:.4}) m",
+                    self.t, p.id[i], x.x, x.y
+                ));
+            }
+            let courant = u.norm() * dt / l0;
+            if p.kind[i] == Kind::Fluid && !p.surface[i] && p.n[i] >= n_full && courant > cmax {
+                return Err(format!(
+                    "step {step}, t = {:.5} s: particle {} at ({:.4}, {:.4}) m has Courant number |u| dt/l0 = {courant:.2} > time.max_courant = {cmax} (|u| = {:.3} m/s)",
+                    self.t,
+                    p.id[i],
+                    x.x,
+                    x.y,
+                    u.norm()
                 ));
             }
         }
