@@ -214,9 +214,10 @@ pub struct TimeSpec {
     /// `output_interval`: simulated time between frames (s); default 0.02.
     #[serde(default = "default_output_interval")]
     pub output_interval: Real,
-    /// `max_courant`: the run stops when a fluid particle with full support (number density at
-    /// least 0.95 n⁰, not on the free surface) has |u|·dt/l0 above this; default 1. Splash and
-    /// jet particles, which fly free and may move faster than l0 per step, are not checked.
+    /// `max_courant`: the run stops when an interior fluid particle (number density at least
+    /// 0.95 n⁰, neither it nor a neighbour on the free surface) has |u|·dt/l0 above this;
+    /// default 1. Splash and jet particles, which fly free and may move faster than l0 per step,
+    /// are not checked.
     #[serde(default = "default_max_courant")]
     pub max_courant: Real,
 }

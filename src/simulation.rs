@@ -302,7 +302,7 @@ impl Simulation {
                 ));
             }
             let courant = u.norm() * dt / l0;
-            if p.kind[i] == Kind::Fluid && !p.surface[i] && p.n[i] >= n_full && courant > cmax {
+            if courant > cmax && p.kind[i] == Kind::Fluid && self.interior(i, n_full) {
                 return Err(format!(
                     "step {step}, t = {:.5} s: particle {} at ({:.4}, {:.4}) m has Courant number |u| dt/l0 = {courant:.2} > time.max_courant = {cmax} (|u| = {:.3} m/s)",
                     self.t,
@@ -314,6 +314,17 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    /// Whether particle `i` is interior fluid for the Courant check: full support (number density
+    /// at least `n_full`), not on the free surface and no free-surface neighbour. Jets and
+    /// splashes, one or two particles thick and legitimately fast, are left out.
+    fn interior(&self, i: usize, n_full: Real) -> bool {
+        let (p, nb) = (&self.particles, &self.stepper.nb);
+        if p.surface[i] || p.n[i] < n_full || nb.offsets.len() != p.len() + 1 {
+            return false;
+        }
+        !nb.j[nb.range(i)].iter().any(|&j| p.surface[j as usize])
     }
 
     /// Names of the `series.csv` columns.

@@ -333,3 +333,44 @@ fn killed_and_terminated_runs_resume_to_the_same_answer() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A run that goes unstable (here: a Courant limit set far too low) stops with status 3, names
+/// the step, time, particle and quantity, and keeps what it recorded, with a last frame.
+#[test]
+fn unhealthy_run_stops_with_status_3_and_keeps_its_outputs() {
+    let dir = tmp("health");
+    let text = preset("dambreak").replacen("[time]", "[time]\nmax_courant = 0.001", 1);
+    let path = dir.join("case.toml");
+    std::fs::write(&path, text).unwrap();
+    let out_dir = dir.join("out");
+    let out = mps()
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--l0",
+            "0.0073",
+            "--dt",
+            "0.0005",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    for word in ["step", "t = ", "particle", "Courant"] {
+        assert!(err.contains(word), "message lacks '{word}': {err}");
+    }
+    let rows = std::fs::read_to_string(out_dir.join("series.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(rows > 1, "no rows recorded");
+    assert!(out_dir.join("summary.json").exists());
+    let frames = std::fs::read_to_string(out_dir.join("frames/frames.pvd")).unwrap();
+    assert!(
+        frames.matches("<DataSet").count() >= 2,
+        "no last frame written"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
