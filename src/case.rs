@@ -416,6 +416,15 @@ fn key_at(text: &str, at: usize) -> Option<String> {
     })
 }
 
+/// Refuses a value that is not a positive finite number, naming its key.
+fn positive(key: &str, v: Real) -> Result<(), String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{key} must be a positive number (got {v})"))
+    }
+}
+
 /// Collapses a parser message to one line.
 fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
@@ -483,13 +492,6 @@ impl Case {
 
     /// Checks every value's range; the error names the key.
     pub fn check(&self) -> Result<(), String> {
-        fn positive(key: &str, v: Real) -> Result<(), String> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(format!("{key} must be a positive number (got {v})"))
-            }
-        }
         fn non_negative(key: &str, v: Real) -> Result<(), String> {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
@@ -701,13 +703,6 @@ impl Case {
     }
 
     fn check_body(&self, b: &BodySpec) -> Result<(), String> {
-        fn positive(key: &str, v: Real) -> Result<(), String> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(format!("{key} must be a positive number (got {v})"))
-            }
-        }
         if b.shape != "wedge" {
             return Err(format!("body.shape must be \"wedge\" (got '{}')", b.shape));
         }

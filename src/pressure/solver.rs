@@ -51,6 +51,17 @@ pub trait PressureSolver: Send {
     -> SolveStats;
 }
 
+/// ‖b‖, or `None` (with x set to zero, the exact solution) when b = 0.
+fn nonzero_rhs(b: &[f64], x: &mut [f64]) -> Option<f64> {
+    let bnorm = norm(b);
+    if bnorm == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        None
+    } else {
+        Some(bnorm)
+    }
+}
+
 /// r ← b − A x; returns ‖r‖.
 fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
     a.matvec(x, r);
@@ -74,15 +85,13 @@ impl PressureSolver for Cg {
         max_iter: usize,
     ) -> SolveStats {
         let n = b.len();
-        let bnorm = norm(b);
-        if bnorm == 0.0 {
-            x.iter_mut().for_each(|v| *v = 0.0);
+        let Some(bnorm) = nonzero_rhs(b, x) else {
             return SolveStats {
                 iterations: 0,
                 residual: 0.0,
                 converged: true,
             };
-        }
+        };
         let m = self.precond.build(a);
         let mut r = vec![0.0; n];
         let mut rn = residual(a, b, x, &mut r);
@@ -140,15 +149,13 @@ impl PressureSolver for BiCgStab {
         max_iter: usize,
     ) -> SolveStats {
         let n = b.len();
-        let bnorm = norm(b);
-        if bnorm == 0.0 {
-            x.iter_mut().for_each(|v| *v = 0.0);
+        let Some(bnorm) = nonzero_rhs(b, x) else {
             return SolveStats {
                 iterations: 0,
                 residual: 0.0,
                 converged: true,
             };
-        }
+        };
         let m = self.precond.build(a);
         let mut r = vec![0.0; n];
         let mut rn = residual(a, b, x, &mut r);
