@@ -32,6 +32,8 @@ pub struct Simulation {
     pub v_entry: Option<Real>,
     /// Per sensor: peak pressure (Pa) and its time (s).
     pub sensor_peaks: Vec<(Real, Real)>,
+    /// Per sensor: the reading after the last step (Pa).
+    pub sensor_values: Vec<Real>,
     /// Pressure solves that did not reach the tolerance, in all.
     pub ppe_failures: usize,
     /// Fluid particles put back inside the tank, in all (see `boundary::keep_inside_tank`).
@@ -199,6 +201,7 @@ impl Simulation {
             t_entry: None,
             v_entry: None,
             sensor_peaks: vec![(0.0, 0.0); nsensors],
+            sensor_values: vec![0.0; nsensors],
             ppe_failures: 0,
             wall_corrections: 0,
             failures_in_row: 0,
@@ -263,13 +266,12 @@ impl Simulation {
                 self.v_entry = Some(-(v0 + s * (v1 - v0)));
             }
         }
-        let mut k = 0;
-        for s in &b.sensors {
+        for (k, s) in b.sensors.iter().enumerate() {
             let p = b.sensor_pressure(s, &self.particles, 0);
+            self.sensor_values[k] = p;
             if p > self.sensor_peaks[k].0 {
                 self.sensor_peaks[k] = (p, self.t);
             }
-            k += 1;
         }
     }
 
@@ -420,9 +422,7 @@ impl Simulation {
                 b.moment,
                 b.keel_world().y,
             ]);
-            for s in &b.sensors {
-                r.push(b.sensor_pressure(s, p, 0));
-            }
+            r.extend_from_slice(&self.sensor_values);
         }
         for pr in &self.case.output.probe {
             r.push(self.probe_pressure(Vector::new(pr.x, pr.y), pr.radius * l0));
