@@ -207,8 +207,16 @@ fn default_re() -> Real {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
-    /// `dt`: time step (s).
-    pub dt: Real,
+    /// `dt`: time step (s), or `"auto"`: each step takes
+    /// dt = min(`dt_max`, `courant` · l0 / u_max), u_max the largest speed of interior fluid
+    /// particles (as for `max_courant`) and of body particles.
+    pub dt: TimeStep,
+    /// `dt_max`: the largest step of `dt = "auto"` (s); default 0.0005.
+    #[serde(default = "default_dt_max")]
+    pub dt_max: Real,
+    /// `courant`: the Courant number |u|·dt/l0 that `dt = "auto"` aims at; default 0.2.
+    #[serde(default = "default_courant")]
+    pub courant: Real,
     /// `end`: simulated time at which the run stops (s).
     pub end: Real,
     /// `output_interval`: simulated time between frames (s); default 0.02.
@@ -224,6 +232,47 @@ pub struct TimeSpec {
 
 fn default_output_interval() -> Real {
     0.02
+}
+
+fn default_dt_max() -> Real {
+    0.0005
+}
+
+fn default_courant() -> Real {
+    0.2
+}
+
+/// The time step: fixed, or chosen every step from a Courant target.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum TimeStep {
+    /// A fixed step (s).
+    Fixed(Real),
+    /// `"auto"`: adaptive.
+    Auto(Auto),
+}
+
+/// The word `auto` of `dt = "auto"`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Auto {
+    /// Adaptive time step.
+    Auto,
+}
+
+impl TimeSpec {
+    /// The fixed step, or the largest step of an adaptive one (s).
+    pub fn dt_max(&self) -> Real {
+        match self.dt {
+            TimeStep::Fixed(dt) => dt,
+            TimeStep::Auto(_) => self.dt_max,
+        }
+    }
+
+    /// Whether the step is adaptive.
+    pub fn adaptive(&self) -> bool {
+        matches!(self.dt, TimeStep::Auto(_))
+    }
 }
 
 fn default_max_courant() -> Real {
@@ -476,7 +525,7 @@ impl Case {
             self.particles.l0 = v;
         }
         if let Some(v) = o.dt {
-            self.time.dt = v;
+            self.time.dt = TimeStep::Fixed(v);
         }
         if let Some(v) = o.end_time {
             self.time.end = v;
@@ -518,14 +567,24 @@ impl Case {
             ));
         }
         let t = &self.time;
-        positive("time.dt", t.dt)?;
+        if let TimeStep::Fixed(dt) = t.dt {
+            positive("time.dt", dt)?;
+        }
+        positive("time.dt_max", t.dt_max)?;
+        if !(t.courant.is_finite() && t.courant > 0.0 && t.courant <= 1.0) {
+            return Err(format!(
+                "time.courant must be in (0, 1] (got {})",
+                t.courant
+            ));
+        }
         positive("time.end", t.end)?;
         positive("time.output_interval", t.output_interval)?;
         positive("time.max_courant", t.max_courant)?;
-        if t.dt > t.end {
+        if t.dt_max() > t.end {
             return Err(format!(
                 "time.dt ({}) is longer than time.end ({})",
-                t.dt, t.end
+                t.dt_max(),
+                t.end
             ));
         }
         positive("tank.width", self.tank.width)?;

@@ -470,7 +470,7 @@ pub fn convergence(case: &Case, opts: &ConvergenceOptions) -> Result<Study, Stud
     std::fs::create_dir_all(&opts.out).map_err(|e| out_err(&opts.out, e))?;
     let csv = csv_text(
         &study,
-        opts.dt.unwrap_or(case.time.dt),
+        opts.dt.unwrap_or(case.time.dt_max()),
         opts.end_time.unwrap_or(case.time.end),
     );
     write_atomic(&study.csv, csv.as_bytes()).map_err(|e| out_err(&study.csv, e))?;

@@ -24,6 +24,8 @@ pub struct Simulation {
     pub t: Real,
     /// Statistics of the last step.
     pub last: StepStats,
+    /// Length of the last step (s).
+    pub dt: Real,
     /// Rigid bodies.
     pub bodies: Bodies,
     /// Entry time: the keel crossing the calm surface, interpolated (s).
@@ -197,6 +199,7 @@ impl Simulation {
             stepper,
             t: 0.0,
             last: StepStats::default(),
+            dt: 0.0,
             bodies,
             t_entry: None,
             v_entry: None,
@@ -221,7 +224,8 @@ impl Simulation {
 
     /// Advances one step and checks the result.
     pub fn step(&mut self) -> Result<(), String> {
-        let dt = self.case.time.dt;
+        let dt = self.next_dt();
+        self.dt = dt;
         let keel_before = self.bodies.list.first().map(|b| (b.keel_world().y, b.v.y));
         self.bodies.t = self.t;
         let st = self
@@ -281,7 +285,7 @@ impl Simulation {
         let (w, h) = (self.case.tank.width, self.case.tank.height);
         let margin = 0.5 * w.max(h) + 10.0 * self.case.particles.l0;
         let l0 = self.case.particles.l0;
-        let (cmax, dt) = (self.case.time.max_courant, self.case.time.dt);
+        let (cmax, dt) = (self.case.time.max_courant, self.dt);
         let n_full = 0.95 * self.stepper.reference.n0;
         let step = self.stepper.steps;
         for i in 0..p.len() {
@@ -316,6 +320,33 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    /// The length of the next step: the case's fixed dt, or for `dt = "auto"`
+    /// min(dt_max, courant · l0 / u_max) with u_max the largest speed of interior fluid particles
+    /// (see [`Simulation::interior`]) and of body particles, shortened to land on the end time.
+    /// It depends only on the state, so a resumed run chooses the same steps.
+    pub fn next_dt(&self) -> Real {
+        let tm = &self.case.time;
+        if !tm.adaptive() {
+            return tm.dt_max();
+        }
+        let p = &self.particles;
+        let n_full = 0.95 * self.stepper.reference.n0;
+        let umax = (0..p.len())
+            .filter(|&i| match p.kind[i] {
+                Kind::Fluid => self.interior(i, n_full),
+                _ => p.body[i] != crate::particles::NO_BODY,
+            })
+            .map(|i| p.vel[i].norm())
+            .fold(0.0, Real::max);
+        let l0 = self.case.particles.l0;
+        let dt = if umax > 0.0 {
+            (tm.courant * l0 / umax).min(tm.dt_max)
+        } else {
+            tm.dt_max
+        };
+        dt.min((tm.end - self.t).max(1e-6 * tm.dt_max))
     }
 
     /// Whether particle `i` is interior fluid for the Courant check: full support (number density
@@ -397,7 +428,7 @@ impl Simulation {
         }
         let mut r = vec![
             self.t,
-            self.case.time.dt,
+            self.dt,
             n_fluid as Real,
             self.last.ppe_iterations as Real,
             self.last.ppe_residual,
@@ -505,12 +536,11 @@ impl Simulation {
         let out = &opts.out;
         let io =
             |e: std::io::Error| RunError::Failed(format!("cannot write to {}: {e}", out.display()));
-        let dt = self.case.time.dt;
-        let nsteps = ((self.case.time.end - self.t) / dt - 1e-9).ceil().max(0.0) as u64;
+        let (end, dt_max) = (self.case.time.end, self.case.time.dt_max());
         let every = self.case.time.output_interval;
         let mut next_frame = state.next_frame;
         let mut rows = state.series_rows;
-        let mut progress = Progress::new(opts.progress, nsteps);
+        let mut progress = Progress::new(opts.progress, self.t, end);
         let start = Instant::now();
         let mut result = Ok(());
         if first_frame {
@@ -528,7 +558,7 @@ impl Simulation {
                 };
                 write_atomic(&out.join(checkpoint::FILE), &checkpoint::encode(sim, &st))
             };
-        for k in 0..nsteps {
+        while self.t < end - 1e-9 * dt_max {
             if let Err(e) = self.step() {
                 result = Err(RunError::Failed(e));
                 break;
@@ -536,12 +566,12 @@ impl Simulation {
             series.row(&self.row()).map_err(io)?;
             rows += 1;
             if let Some(f) = frames.as_mut() {
-                if self.t >= next_frame - 1e-9 * dt {
+                if self.t >= next_frame - 1e-9 * dt_max {
                     f.write(self.t, &self.particles).map_err(io)?;
                     next_frame += every;
                 }
             }
-            progress.update(k + 1, self.t);
+            progress.update(self.stepper.steps, self.t);
             let interrupted = opts
                 .interrupt
                 .as_ref()
@@ -659,37 +689,43 @@ fn prepare_dir(out: &Path, force: bool) -> Result<(), String> {
 /// A one-line progress display on stderr: step, t, ETA. Silent when stderr is not a terminal.
 struct Progress {
     on: bool,
-    total: u64,
+    t0: Real,
+    end: Real,
     start: Instant,
     last: Instant,
 }
 
 impl Progress {
-    fn new(want: bool, total: u64) -> Self {
+    fn new(want: bool, t0: Real, end: Real) -> Self {
         let now = Instant::now();
         Progress {
             on: want && std::io::stderr().is_terminal(),
-            total,
+            t0,
+            end,
             start: now,
             last: now,
         }
     }
 
-    fn update(&mut self, done: u64, t: Real) {
-        if !self.on || (self.last.elapsed().as_secs_f64() < 0.2 && done < self.total) {
+    fn update(&mut self, step: u64, t: Real) {
+        let frac = ((t - self.t0) / (self.end - self.t0).max(1e-300)).clamp(0.0, 1.0);
+        if !self.on || (self.last.elapsed().as_secs_f64() < 0.2 && frac < 1.0) {
             return;
         }
         self.last = Instant::now();
         let el = self.start.elapsed().as_secs_f64();
-        let eta = el / done as f64 * (self.total - done) as f64;
-        let frac = done as f64 / self.total.max(1) as f64;
+        let eta = if frac > 0.0 {
+            el / frac * (1.0 - frac)
+        } else {
+            0.0
+        };
         let width = 30;
         let filled = (frac * width as f64) as usize;
         eprint!(
-            "\r[{}{}] step {done}/{} t = {t:.4} s  elapsed {el:.0} s  ETA {eta:.0} s ",
+            "\r[{}{}] step {step} t = {t:.4} / {:.4} s  elapsed {el:.0} s  ETA {eta:.0} s ",
             "#".repeat(filled),
             "-".repeat(width - filled),
-            self.total
+            self.end
         );
     }
 

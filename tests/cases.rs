@@ -274,3 +274,49 @@ fn resumed_run_matches_uninterrupted_run() {
     }
     let _ = std::fs::remove_dir_all(&tmp);
 }
+
+/// `dt = "auto"`: the step follows the Courant target, never exceeds `dt_max`, is recorded per
+/// step in the series, and the run lands on its end time.
+#[test]
+fn adaptive_time_step_follows_the_courant_target() {
+    let mut case = preset(
+        "dambreak",
+        Overrides {
+            l0: Some(0.146 / 20.0),
+            dt: None,
+            end_time: Some(0.15),
+        },
+    );
+    case.time.dt = mps::case::TimeStep::Auto(mps::case::Auto::Auto);
+    case.time.dt_max = 0.001;
+    case.time.courant = 0.2;
+    let l0 = case.particles.l0;
+    let mut sim = Simulation::new(case);
+    let cols = sim.columns();
+    let (kdt, kv) = (
+        cols.iter().position(|c| c == "dt").unwrap(),
+        cols.iter().position(|c| c == "max_speed").unwrap(),
+    );
+    let mut dts = Vec::new();
+    while sim.t < 0.15 - 1e-12 {
+        sim.step().unwrap();
+        let row = sim.row();
+        dts.push((row[kdt], row[kv]));
+    }
+    let (lo, hi) = dts
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(a, b), d| (a.min(d.0), b.max(d.0)));
+    println!(
+        "adaptive dt: {} steps, dt from {lo:.2e} to {hi:.2e} s, t_end = {}",
+        dts.len(),
+        sim.t
+    );
+    assert!(hi <= 0.001 + 1e-15, "dt above dt_max: {hi}");
+    assert!(lo < 0.5 * hi, "the step never adapted ({lo}..{hi})");
+    assert!((sim.t - 0.15).abs() < 1e-12, "run ended at {}", sim.t);
+    // The target (0.2) holds for interior particles; even the fastest particle anywhere,
+    // surge front included, moves less than l0 per step.
+    for (dt, v) in &dts {
+        assert!(dt * v / l0 < 1.0, "Courant {} at dt {dt}", dt * v / l0);
+    }
+}

@@ -1038,7 +1038,10 @@ fn convergence_study_of_a_coarse_dam_break() {
         }
         assert!(!run.join("frames").exists());
         let c = Case::load(run.join("case.toml").to_str().unwrap()).unwrap();
-        assert_eq!((c.particles.l0, c.time.dt, c.time.end), (*h, 0.0005, 0.02));
+        assert_eq!(
+            (c.particles.l0, c.time.dt_max(), c.time.end),
+            (*h, 0.0005, 0.02)
+        );
     }
 
     // Again into the same directory: refused before any run, unless forced.

@@ -50,7 +50,7 @@ fn free_fall_reaches_the_ideal_entry_velocity() {
         c.fluid[0].y = [0.0, 0.5];
         c.body.as_mut().unwrap().x = 0.5;
     });
-    let (g, h, dt) = (case.physics.gravity, 0.5, case.time.dt);
+    let (g, h, dt) = (case.physics.gravity, 0.5, case.time.dt_max());
     let (sim, _) = run_after_entry(case, 0.0);
     let (te, ve) = (sim.t_entry.unwrap(), sim.v_entry.unwrap());
     let (te0, ve0) = ((2.0 * h / g).sqrt(), (2.0 * g * h).sqrt());
