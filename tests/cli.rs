@@ -374,3 +374,42 @@ fn unhealthy_run_stops_with_status_3_and_keeps_its_outputs() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A pressure solve that keeps failing stops the run with status 3 and says so.
+#[test]
+fn repeated_pressure_failures_stop_the_run() {
+    let dir = tmp("ppe");
+    let text = preset("dambreak")
+        .replacen(
+            "tolerance = 1e-8",
+            "tolerance = 1e-15\nmax_iterations = 1\nmax_failures = 3",
+            1,
+        )
+        .replacen("solver = \"cg-amg\"", "solver = \"cg-jacobi\"", 1);
+    let path = dir.join("case.toml");
+    std::fs::write(&path, text).unwrap();
+    let out_dir = dir.join("out");
+    let out = mps()
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--l0",
+            "0.0146",
+            "--dt",
+            "0.0005",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("failed to converge 3 steps in a row"), "{err}");
+    let rows = std::fs::read_to_string(out_dir.join("series.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    // The header and the two steps that completed before the third failure stopped the run.
+    assert_eq!(rows, 1 + 2, "rows of the completed steps are kept");
+    let _ = std::fs::remove_dir_all(&dir);
+}
