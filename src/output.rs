@@ -32,10 +32,15 @@ pub struct Series {
 /// Rows between flushes of `series.csv`: a killed run loses at most this many.
 const FLUSH_EVERY: usize = 20;
 
+/// Buffer of `series.csv`, far larger than `FLUSH_EVERY` rows, so that the buffer never fills
+/// between two flushes: every write to the file is a run of whole rows, and a killed process
+/// leaves no half row behind.
+const SERIES_BUFFER: usize = 1 << 20;
+
 impl Series {
     /// Creates the file and writes the header.
     pub fn create(path: &Path, columns: &[String]) -> std::io::Result<Self> {
-        let mut out = BufWriter::new(File::create(path)?);
+        let mut out = BufWriter::with_capacity(SERIES_BUFFER, File::create(path)?);
         writeln!(out, "{}", columns.join(","))?;
         out.flush()?;
         Ok(Series {
@@ -75,7 +80,7 @@ impl Series {
         write_atomic(path, kept.as_bytes())?;
         let f = std::fs::OpenOptions::new().append(true).open(path)?;
         Ok(Series {
-            out: BufWriter::new(f),
+            out: BufWriter::with_capacity(SERIES_BUFFER, f),
             columns: columns.len(),
             rows_since_flush: 0,
         })

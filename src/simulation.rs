@@ -746,3 +746,44 @@ pub fn interrupt_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>,
     }
     Ok(flag)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::Overrides;
+
+    fn small() -> Simulation {
+        let mut c = Case::load("dambreak").unwrap();
+        c.apply(&Overrides {
+            l0: Some(0.0146),
+            dt: Some(0.0005),
+            end_time: None,
+        })
+        .unwrap();
+        let mut sim = Simulation::new(c);
+        sim.step().unwrap();
+        sim
+    }
+
+    #[test]
+    fn health_check_names_step_time_particle_and_quantity() {
+        let mut sim = small();
+        sim.particles.vel[7].x = f64::NAN;
+        let e = sim.check_health().unwrap_err();
+        let id = sim.particles.id[7];
+        assert!(
+            e.contains("step 1") && e.contains("t = ") && e.contains(&format!("particle {id}")),
+            "{e}"
+        );
+        assert!(e.contains("non-finite"), "{e}");
+
+        let mut sim = small();
+        sim.particles.pos[3] = Vector::new(0.3, 25.0);
+        let e = sim.check_health().unwrap_err();
+        assert!(
+            e.contains("left the domain")
+                && e.contains(&format!("particle {}", sim.particles.id[3])),
+            "{e}"
+        );
+    }
+}

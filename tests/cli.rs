@@ -278,7 +278,7 @@ fn killed_and_terminated_runs_resume_to_the_same_answer() {
     let reference = series_rows(&a);
     assert_eq!(reference.len(), 301);
 
-    // SIGKILL: whatever is on disk parses (complete rows of numbers; at most a partial last row).
+    // SIGKILL: whatever is on disk parses: whole rows of numbers, no half row.
     let argv: Vec<String> = args(&b);
     let st = run_and_signal(
         &argv.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
