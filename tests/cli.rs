@@ -47,7 +47,7 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
     ("dambreak", "gamma = 0.01", "gamma = 1.5", "pressure.gamma"),
     ("dambreak", "gamma = 0.01", "gamma = -0.1", "pressure.gamma"),
     ("dambreak", "re = 2.1", "re = 0.5", "particles.re"),
-    ("dambreak", "end = 0.4 ", "end = 0.0001 ", "time.end"),
+    ("dambreak", "end = 0.3 ", "end = 0.0001 ", "time.end"),
     ("dambreak", "x = [0.0, 0.146]", "x = [0.0, 0.9]", "fluid[0]"),
     (
         "dambreak",
