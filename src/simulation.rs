@@ -558,6 +558,7 @@ impl Simulation {
                 };
                 write_atomic(&out.join(checkpoint::FILE), &checkpoint::encode(sim, &st))
             };
+        let mut checkpoint_due = false;
         while self.t < end - 1e-9 * dt_max {
             if let Err(e) = self.step() {
                 result = Err(RunError::Failed(e));
@@ -576,13 +577,18 @@ impl Simulation {
                 .interrupt
                 .as_ref()
                 .is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst));
-            if interrupted
-                || (opts.checkpoint_every > 0 && self.stepper.steps % opts.checkpoint_every == 0)
-            {
+            if opts.checkpoint_every > 0 && self.stepper.steps % opts.checkpoint_every == 0 {
+                checkpoint_due = true;
+            }
+            // Checkpoints are taken only where the pressure preconditioner is rebuilt (at most
+            // `PRECONDITIONER_EVERY` − 1 steps later), so that a resumed run is identical.
+            let at_rebuild = self.stepper.rebuild_due();
+            if (interrupted || checkpoint_due) && at_rebuild {
                 series.flush().map_err(io)?;
                 checkpoint(self, &frames, next_frame, rows).map_err(io)?;
+                checkpoint_due = false;
             }
-            if interrupted {
+            if interrupted && at_rebuild {
                 result = Err(RunError::Interrupted(format!(
                     "interrupted at t = {:.5} s (step {}); checkpoint written, continue with `mps resume {}`",
                     self.t,

@@ -136,22 +136,28 @@ pub struct Stepper {
 /// Builds the pressure solver named in the case.
 pub fn make_solver(name: &str) -> Box<dyn PressureSolver> {
     match name {
-        "cg-jacobi" => Box::new(Cg {
-            precond: PrecondKind::Jacobi,
-        }),
-        "bicgstab-jacobi" => Box::new(BiCgStab {
-            precond: PrecondKind::Jacobi,
-        }),
-        "bicgstab-amg" => Box::new(BiCgStab {
-            precond: PrecondKind::Amg,
-        }),
-        _ => Box::new(Cg {
-            precond: PrecondKind::Amg,
-        }),
+        "cg-jacobi" => Box::new(Cg::new(PrecondKind::Jacobi)),
+        "bicgstab-jacobi" => Box::new(BiCgStab::new(PrecondKind::Jacobi)),
+        "bicgstab-amg" => Box::new(BiCgStab::new(PrecondKind::Amg)),
+        _ => Box::new(Cg::new(PrecondKind::Amg)),
     }
 }
 
+/// Steps between rebuilds of the pressure preconditioner (the AMG hierarchy is built on the
+/// matrix of the step where it is rebuilt and reused, as a fixed symmetric positive definite
+/// preconditioner, for the following steps' matrices). The schedule depends only on the step
+/// number, and checkpoints are taken only at rebuild steps, so that a resumed run rebuilds
+/// exactly where an uninterrupted one does.
+pub const PRECONDITIONER_EVERY: u64 = 5;
+
 impl Stepper {
+    /// Whether the pressure preconditioner is rebuilt at the coming step: every
+    /// [`PRECONDITIONER_EVERY`] steps and whenever particles are reordered.
+    pub fn rebuild_due(&self) -> bool {
+        self.steps % PRECONDITIONER_EVERY == 0
+            || (self.reorder_every > 0 && self.steps % self.reorder_every as u64 == 0)
+    }
+
     /// A stepper for a checked case.
     pub fn new(case: &Case) -> Self {
         let l0 = case.particles.l0;
@@ -272,8 +278,21 @@ impl Stepper {
 
         // 5. Assemble and solve the PPE, warm-started from the previous pressure.
         let sys = pressure::assemble(&p.kind, &dirichlet, nb, &r, &source);
-        let mut x: Vec<Real> = sys.particle_of.iter().map(|&i| p.p[i as usize]).collect();
+        let mut x: Vec<Real> = sys
+            .particle_of
+            .iter()
+            .map(|&i| {
+                if dirichlet[i as usize] {
+                    0.0
+                } else {
+                    p.p[i as usize]
+                }
+            })
+            .collect();
         lap(&mut self.timings.assembly);
+        if self.rebuild_due() {
+            self.solver.invalidate();
+        }
         let st = self
             .solver
             .solve(&sys.matrix, &sys.rhs, &mut x, self.tol, self.max_iter);
@@ -283,7 +302,11 @@ impl Stepper {
         let clamp = self.clamp;
         p.p.par_iter_mut().enumerate().for_each(|(i, pi)| {
             let u = sys.unknown_of[i];
-            let v = if u == NOT_UNKNOWN { 0.0 } else { x[u as usize] };
+            let v = if u == NOT_UNKNOWN || dirichlet[i] {
+                0.0
+            } else {
+                x[u as usize]
+            };
             *pi = if clamp { v.max(0.0) } else { v };
         });
         if x.iter().any(|v| !v.is_finite()) {

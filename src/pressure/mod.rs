@@ -15,7 +15,9 @@
 //! particle, positive definite: conjugate gradient applies.
 //!
 //! Dirichlet particles (P = 0) are the free-surface particles and the wall particles without a
-//! fluid neighbour. A connected group of unknowns with no Dirichlet neighbour (fluid trapped with
+//! fluid neighbour. They keep a row of their own, the identity row n⁰·P_i = 0, and have no column
+//! elsewhere, so the system has one row per fluid or wall particle whatever the free surface
+//! does and a preconditioner can be reused from step to step (see `solver`). A connected group of unknowns with no Dirichlet neighbour (fluid trapped with
 //! no free surface, which the continuous problem leaves defined only up to a constant) gets its
 //! first particle tied to P = 0 by doubling its diagonal: the system stays symmetric positive
 //! definite, and the group's pressure is then measured from that particle.
@@ -63,11 +65,16 @@ pub fn assemble(
     let mut unknown_of = vec![NOT_UNKNOWN; np];
     let mut particle_of = Vec::new();
     for i in 0..np {
-        if kind[i] != Kind::Dummy && !dirichlet[i] {
+        if kind[i] != Kind::Dummy {
             unknown_of[i] = particle_of.len() as u32;
             particle_of.push(i as u32);
         }
     }
+    // A Dirichlet particle keeps its row, as the identity row d·P_i = 0 (d = n⁰ of the
+    // Laplacian's kernel, the size of a full row's diagonal), and has no column in other rows:
+    // the system then has one row per fluid or wall particle whatever the free surface does,
+    // so a preconditioner built for it stays applicable over several steps.
+    let free = |j: usize| !dirichlet[j];
     let n = particle_of.len();
     let scale = -1.0 / r.lap_coef();
     // A neighbour enters row i when it is a fluid or wall particle with a non-zero weight; it
@@ -79,11 +86,14 @@ pub fn assemble(
         .with_min_len(1024)
         .map(|&ip| {
             let i = ip as usize;
+            if !free(i) {
+                return 1;
+            }
             1 + nb
                 .range(i)
                 .filter(|&k| {
                     let j = nb.j[k] as usize;
-                    enters(j, nb.wl[k]) && unknown_of[j] != NOT_UNKNOWN
+                    enters(j, nb.wl[k]) && free(j)
                 })
                 .count()
         })
@@ -97,7 +107,13 @@ pub fn assemble(
     m.values = vec![0.0; nnz];
     let rhs: Vec<Real> = particle_of
         .par_iter()
-        .map(|&ip| scale * source[ip as usize])
+        .map(|&ip| {
+            if free(ip as usize) {
+                scale * source[ip as usize]
+            } else {
+                0.0
+            }
+        })
         .collect();
     // Pass 2: fill each chunk of rows in its own disjoint piece of the arrays, in parallel;
     // columns sorted within the row (neighbour lists are nearly sorted already, as particles
@@ -123,6 +139,12 @@ pub fn assemble(
         let mut entries: Vec<(u32, f64)> = Vec::with_capacity(32);
         for row in rows {
             let i = particle_of[row] as usize;
+            let at = indptr[row] - base;
+            if !free(i) {
+                cols[at] = row as u32;
+                vals[at] = r.n0_lap;
+                continue;
+            }
             entries.clear();
             let mut diag = 0.0;
             for k in nb.range(i) {
@@ -132,13 +154,12 @@ pub fn assemble(
                     continue;
                 }
                 diag += w;
-                if unknown_of[j] != NOT_UNKNOWN {
+                if free(j) {
                     entries.push((unknown_of[j], -w));
                 }
             }
             entries.push((row as u32, diag));
             entries.sort_unstable_by_key(|e| e.0);
-            let at = indptr[row] - base;
             for (k, &(c, v)) in entries.iter().enumerate() {
                 cols[at + k] = c;
                 vals[at + k] = v;

@@ -44,7 +44,15 @@ impl PrecondKind {
 }
 
 /// A solver of A x = b for the pressure.
+///
+/// A solver may keep the preconditioner it built for one matrix and reuse it for the next ones
+/// of the same size (any fixed symmetric positive definite preconditioner keeps CG valid; it only
+/// costs iterations when the matrix has drifted); [`PressureSolver::invalidate`] makes the next
+/// solve build a new one.
 pub trait PressureSolver: Send {
+    /// Drops the kept preconditioner.
+    fn invalidate(&mut self);
+
     /// Solves A x = b from the initial guess in `x`, to relative residual `tol`, in at most
     /// `max_iter` iterations.
     fn solve(&mut self, a: &Csr, b: &[f64], x: &mut [f64], tol: f64, max_iter: usize)
@@ -71,11 +79,27 @@ fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
 
 /// Preconditioned conjugate gradient.
 pub struct Cg {
-    /// Preconditioner built for each matrix.
+    /// Preconditioner kind.
     pub precond: PrecondKind,
+    /// The kept preconditioner and the matrix size it was built for.
+    pub kept: Option<(usize, Box<dyn Preconditioner>)>,
+}
+
+impl Cg {
+    /// A solver with the given preconditioner kind.
+    pub fn new(precond: PrecondKind) -> Self {
+        Cg {
+            precond,
+            kept: None,
+        }
+    }
 }
 
 impl PressureSolver for Cg {
+    fn invalidate(&mut self) {
+        self.kept = None;
+    }
+
     fn solve(
         &mut self,
         a: &Csr,
@@ -92,7 +116,7 @@ impl PressureSolver for Cg {
                 converged: true,
             };
         };
-        let m = self.precond.build(a);
+        let m = preconditioner(&mut self.kept, self.precond, a);
         let mut r = vec![0.0; n];
         let mut rn = residual(a, b, x, &mut r);
         let mut z = vec![0.0; n];
@@ -135,11 +159,39 @@ impl PressureSolver for Cg {
 
 /// Preconditioned BiCGSTAB (van der Vorst), right-preconditioned.
 pub struct BiCgStab {
-    /// Preconditioner built for each matrix.
+    /// Preconditioner kind.
     pub precond: PrecondKind,
+    /// The kept preconditioner and the matrix size it was built for.
+    pub kept: Option<(usize, Box<dyn Preconditioner>)>,
+}
+
+impl BiCgStab {
+    /// A solver with the given preconditioner kind.
+    pub fn new(precond: PrecondKind) -> Self {
+        BiCgStab {
+            precond,
+            kept: None,
+        }
+    }
+}
+
+/// The kept preconditioner if it fits `a`, else a new one (which is then kept).
+fn preconditioner<'a>(
+    kept: &'a mut Option<(usize, Box<dyn Preconditioner>)>,
+    kind: PrecondKind,
+    a: &Csr,
+) -> &'a dyn Preconditioner {
+    if kept.as_ref().is_none_or(|(n, _)| *n != a.nrows) {
+        *kept = Some((a.nrows, kind.build(a)));
+    }
+    kept.as_ref().unwrap().1.as_ref()
 }
 
 impl PressureSolver for BiCgStab {
+    fn invalidate(&mut self) {
+        self.kept = None;
+    }
+
     fn solve(
         &mut self,
         a: &Csr,
@@ -156,7 +208,7 @@ impl PressureSolver for BiCgStab {
                 converged: true,
             };
         };
-        let m = self.precond.build(a);
+        let m = preconditioner(&mut self.kept, self.precond, a);
         let mut r = vec![0.0; n];
         let mut rn = residual(a, b, x, &mut r);
         let r0 = r.clone();
@@ -249,18 +301,10 @@ mod tests {
             .map(|i| ((i * 7919) % 13) as f64 - 6.0)
             .collect();
         let mut solvers: Vec<Box<dyn PressureSolver>> = vec![
-            Box::new(Cg {
-                precond: PrecondKind::Jacobi,
-            }),
-            Box::new(Cg {
-                precond: PrecondKind::Amg,
-            }),
-            Box::new(BiCgStab {
-                precond: PrecondKind::Jacobi,
-            }),
-            Box::new(BiCgStab {
-                precond: PrecondKind::Amg,
-            }),
+            Box::new(Cg::new(PrecondKind::Jacobi)),
+            Box::new(Cg::new(PrecondKind::Amg)),
+            Box::new(BiCgStab::new(PrecondKind::Jacobi)),
+            Box::new(BiCgStab::new(PrecondKind::Amg)),
         ];
         for s in solvers.iter_mut() {
             let mut x = vec![0.0; a.nrows];
