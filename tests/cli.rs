@@ -21,6 +21,21 @@ fn preset(name: &str) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
+/// Runs `mps run` on `text` (a case file) with extra `args`, writing into `dir/out`.
+fn run_case_text(
+    dir: &std::path::Path,
+    text: &str,
+    args: &[&str],
+) -> (std::process::Output, PathBuf) {
+    let path = dir.join("case.toml");
+    std::fs::write(&path, text).unwrap();
+    let out_dir = dir.join("out");
+    let mut all = vec!["run", path.to_str().unwrap()];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--out", out_dir.to_str().unwrap()]);
+    (mps().args(&all).output().unwrap(), out_dir)
+}
+
 /// Each entry: a preset, a text replacement that breaks it, and what the message must name.
 const REFUSALS: &[(&str, &str, &str, &str)] = &[
     (
@@ -340,22 +355,7 @@ fn killed_and_terminated_runs_resume_to_the_same_answer() {
 fn unhealthy_run_stops_with_status_3_and_keeps_its_outputs() {
     let dir = tmp("health");
     let text = preset("dambreak").replacen("[time]", "[time]\nmax_courant = 0.001", 1);
-    let path = dir.join("case.toml");
-    std::fs::write(&path, text).unwrap();
-    let out_dir = dir.join("out");
-    let out = mps()
-        .args([
-            "run",
-            path.to_str().unwrap(),
-            "--l0",
-            "0.0073",
-            "--dt",
-            "0.0005",
-            "--out",
-            out_dir.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let (out, out_dir) = run_case_text(&dir, &text, &["--l0", "0.0073", "--dt", "0.0005"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
     for word in ["step", "t = ", "particle", "Courant"] {
@@ -386,22 +386,7 @@ fn repeated_pressure_failures_stop_the_run() {
             1,
         )
         .replacen("solver = \"cg-amg\"", "solver = \"cg-jacobi\"", 1);
-    let path = dir.join("case.toml");
-    std::fs::write(&path, text).unwrap();
-    let out_dir = dir.join("out");
-    let out = mps()
-        .args([
-            "run",
-            path.to_str().unwrap(),
-            "--l0",
-            "0.0146",
-            "--dt",
-            "0.0005",
-            "--out",
-            out_dir.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let (out, out_dir) = run_case_text(&dir, &text, &["--l0", "0.0146", "--dt", "0.0005"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
     assert!(err.contains("failed to converge 3 steps in a row"), "{err}");

@@ -25,6 +25,15 @@ pub struct SolveStats {
     pub converged: bool,
 }
 
+impl SolveStats {
+    /// A solve that needed no iteration (b = 0, x = 0 exactly).
+    pub const EXACT: SolveStats = SolveStats {
+        iterations: 0,
+        residual: 0.0,
+        converged: true,
+    };
+}
+
 /// The preconditioner a solver builds for each new matrix.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PrecondKind {
@@ -110,11 +119,7 @@ impl PressureSolver for Cg {
     ) -> SolveStats {
         let n = b.len();
         let Some(bnorm) = nonzero_rhs(b, x) else {
-            return SolveStats {
-                iterations: 0,
-                residual: 0.0,
-                converged: true,
-            };
+            return SolveStats::EXACT;
         };
         let m = preconditioner(&mut self.kept, self.precond, a);
         let mut r = vec![0.0; n];
@@ -202,11 +207,7 @@ impl PressureSolver for BiCgStab {
     ) -> SolveStats {
         let n = b.len();
         let Some(bnorm) = nonzero_rhs(b, x) else {
-            return SolveStats {
-                iterations: 0,
-                residual: 0.0,
-                converged: true,
-            };
+            return SolveStats::EXACT;
         };
         let m = preconditioner(&mut self.kept, self.precond, a);
         let mut r = vec![0.0; n];
