@@ -470,7 +470,6 @@ pub fn wedge_from_case(case: &crate::case::Case) -> Option<RigidBody> {
                 .collect(),
         )
     };
-    let beta = spec.deadrise.to_radians();
     let sensors = spec
         .sensor
         .iter()
@@ -489,7 +488,6 @@ pub fn wedge_from_case(case: &crate::case::Case) -> Option<RigidBody> {
             }
         })
         .collect();
-    let _ = beta;
     let mut body = RigidBody {
         keel: Vector::ZERO,
         mass: spec.mass,

@@ -59,6 +59,20 @@ pub struct RunOptions {
     pub force: bool,
 }
 
+/// The `series.csv` columns of a body, in order, before one `p_<sensor>` column per sensor.
+pub const BODY_COLUMNS: [&str; 10] = [
+    "body_x",
+    "body_y",
+    "body_rotation",
+    "body_vx",
+    "body_vy",
+    "body_omega",
+    "force_x",
+    "force_y",
+    "moment",
+    "keel_y",
+];
+
 /// Why a run did not finish.
 #[derive(Clone, Debug)]
 pub enum RunError {
@@ -380,18 +394,7 @@ impl Simulation {
             c.push("front_x".into());
         }
         if !self.bodies.list.is_empty() {
-            for n in [
-                "body_x",
-                "body_y",
-                "body_rotation",
-                "body_vx",
-                "body_vy",
-                "body_omega",
-                "force_x",
-                "force_y",
-                "moment",
-                "keel_y",
-            ] {
+            for n in BODY_COLUMNS {
                 c.push(n.into());
             }
             for s in &self.bodies.list[0].sensors {

@@ -71,8 +71,6 @@ pub struct StepStats {
     pub ppe_residual: Real,
     /// Whether the solve reached its tolerance.
     pub ppe_converged: bool,
-    /// Number of PPE unknowns.
-    pub ppe_unknowns: usize,
     /// Free-surface particles.
     pub n_surface: usize,
     /// Groups of unknowns tied to P = 0 at one particle (no free surface).
@@ -344,7 +342,6 @@ impl Stepper {
             ppe_iterations: st.iterations,
             ppe_residual: st.residual,
             ppe_converged: st.converged,
-            ppe_unknowns: sys.particle_of.len(),
             n_surface: p.surface.iter().filter(|s| **s).count(),
             pinned: sys.pinned,
         })

@@ -378,20 +378,9 @@ fn sensor(t: f64) -> f64 {
 }
 
 fn body_columns() -> Vec<&'static str> {
-    vec![
-        "body_x",
-        "body_y",
-        "body_rotation",
-        "body_vx",
-        "body_vy",
-        "body_omega",
-        "force_x",
-        "force_y",
-        "moment",
-        "keel_y",
-        "p_S1",
-        "p_R1",
-    ]
+    let mut c = mps::simulation::BODY_COLUMNS.to_vec();
+    c.extend(["p_S1", "p_R1"]);
+    c
 }
 
 /// Writes series.csv: the base columns, and for a body the body columns with `decel` and `k`.
