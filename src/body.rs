@@ -230,6 +230,12 @@ impl RigidBody {
         self.x + (local - self.cog_local).rotated(self.theta)
     }
 
+    /// World position → body frame.
+    #[inline]
+    pub fn to_local(&self, world: Vector) -> Vector {
+        (world - self.x).rotated(-self.theta) + self.cog_local
+    }
+
     /// Rigid velocity at a body-frame point.
     #[inline]
     pub fn velocity_at(&self, local: Vector) -> Vector {
@@ -511,4 +517,67 @@ pub fn wedge_from_case(case: &crate::case::Case) -> Option<RigidBody> {
     // Place the keel at (spec.x, keel_y).
     body.x = Vector::new(spec.x, keel_y) + cog_local;
     Some(body)
+}
+
+/// Puts fluid particles that ended a step inside a body back outside it: each is moved to
+/// `gap` outside the nearest side, along that side's outward normal, and loses the part of its
+/// velocity, relative to the body, that points into it. Returns how many were moved.
+///
+/// The body's wall layer and the collision model keep fluid out in all but the most violent
+/// moments (a jet at two to five times the body's speed meeting the keel's corner may cross
+/// the single wall layer in one step); a particle left among the dummy particles would carry an
+/// unbounded pressure, so this last guard is geometric, like the tank's.
+pub fn keep_outside_bodies(bodies: &[RigidBody], p: &mut Particles, gap: Real) -> usize {
+    let mut moved = 0;
+    for b in bodies {
+        let poly = b.world_outline();
+        let n = poly.len();
+        let signed: Real = (0..n).map(|k| poly[k].cross(poly[(k + 1) % n])).sum();
+        let (lo, hi) = poly.iter().fold(
+            (
+                Vector::new(Real::MAX, Real::MAX),
+                Vector::new(Real::MIN, Real::MIN),
+            ),
+            |(lo, hi), q| {
+                (
+                    Vector::new(lo.x.min(q.x), lo.y.min(q.y)),
+                    Vector::new(hi.x.max(q.x), hi.y.max(q.y)),
+                )
+            },
+        );
+        for i in 0..p.len() {
+            let x = p.pos[i];
+            if p.kind[i] != Kind::Fluid
+                || x.x < lo.x
+                || x.x > hi.x
+                || x.y < lo.y
+                || x.y > hi.y
+                || !inside(&poly, x)
+            {
+                continue;
+            }
+            let (mut best, mut foot, mut normal) = (Real::MAX, x, Vector::ZERO);
+            for k in 0..n {
+                let (a, c) = (poly[k], poly[(k + 1) % n]);
+                let t = c - a;
+                let s = ((x - a).dot(t) / t.norm2()).clamp(0.0, 1.0);
+                let f = a + s * t;
+                let d = (x - f).norm();
+                if d < best {
+                    best = d;
+                    foot = f;
+                    let out = Vector::new(t.y, -t.x);
+                    normal = (signed.signum() / t.norm()) * out;
+                }
+            }
+            p.pos[i] = foot + gap * normal;
+            let rel = p.vel[i] - b.velocity_at(b.to_local(p.pos[i]));
+            let vn = rel.dot(normal);
+            if vn < 0.0 {
+                p.vel[i] -= vn * normal;
+            }
+            moved += 1;
+        }
+    }
+    moved
 }

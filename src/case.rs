@@ -108,7 +108,8 @@ pub struct BodySpec {
     pub inertia: Option<Real>,
     /// `x`: horizontal position of the keel (m).
     pub x: Real,
-    /// `drop_height`: height of the keel above the calm surface at release (m).
+    /// `drop_height`: height of the keel above the calm surface at release (m); negative with
+    /// `start = "rest"` for a body that starts immersed.
     pub drop_height: Real,
     /// `start`: "rest" (released at rest at `drop_height`) or "contact" (keel `gap`·l0 above the
     /// surface with the free-fall velocity for the remaining height); default "rest".
@@ -342,6 +343,9 @@ pub struct SurfaceSpec {
     pub alpha: Real,
     /// `density_threshold`: n < this·n⁰ marks a surface particle; default 0.8.
     pub density_threshold: Real,
+    /// `contact_distance`: fluid with a body's wall particle closer than this (in l0) is never a
+    /// surface particle; default 0 (off), 1.5 recommended for impact forces (see `surface`).
+    pub contact_distance: Real,
 }
 
 impl Default for SurfaceSpec {
@@ -349,6 +353,7 @@ impl Default for SurfaceSpec {
         SurfaceSpec {
             alpha: 0.9,
             density_threshold: 0.8,
+            contact_distance: 0.0,
         }
     }
 }
@@ -667,6 +672,14 @@ impl Case {
                 s.density_threshold
             ));
         }
+        if !(s.contact_distance.is_finite()
+            && (0.0..=self.particles.re).contains(&s.contact_distance))
+        {
+            return Err(format!(
+                "surface.contact_distance must be in [0, particles.re = {}] l0 (got {})",
+                self.particles.re, s.contact_distance
+            ));
+        }
         let co = &self.collision;
         if !(co.distance.is_finite() && (0.0..1.0).contains(&co.distance)) {
             return Err(format!(
@@ -782,9 +795,12 @@ impl Case {
         if let Some(i) = b.inertia {
             positive("body.inertia", i)?;
         }
-        if !b.drop_height.is_finite() || b.drop_height < 0.0 {
+        if !b.drop_height.is_finite()
+            || b.drop_height <= -self.surface_level()
+            || (b.drop_height < 0.0 && b.start != "rest")
+        {
             return Err(format!(
-                "body.drop_height must be zero or positive (got {})",
+                "body.drop_height must be above the tank floor, and zero or positive unless start = \"rest\" (got {})",
                 b.drop_height
             ));
         }

@@ -38,7 +38,8 @@ pub struct Simulation {
     pub sensor_values: Vec<Real>,
     /// Pressure solves that did not reach the tolerance, in all.
     pub ppe_failures: usize,
-    /// Fluid particles put back inside the tank, in all (see `boundary::keep_inside_tank`).
+    /// Fluid particles put back inside the tank or outside a body, in all (see
+    /// `boundary::keep_inside_tank`, `body::keep_outside_bodies`).
     pub wall_corrections: usize,
     failures_in_row: usize,
 }
@@ -122,7 +123,7 @@ pub struct Summary {
     pub ppe_iterations_mean: f64,
     /// Pressure solves that did not reach the tolerance.
     pub ppe_failures: usize,
-    /// Fluid particles put back inside the tank by the wall guard.
+    /// Fluid particles put back inside the tank or outside a body by the geometric guards.
     pub wall_corrections: usize,
     /// Frames written.
     pub frames: usize,
@@ -255,6 +256,11 @@ impl Simulation {
         if !self.bodies.list.is_empty() {
             // The body pose is X^{n+1}, its velocity V^{n+1}: put its particles there.
             body::place_particles(&self.bodies.list, &mut self.particles);
+            self.wall_corrections += body::keep_outside_bodies(
+                &self.bodies.list,
+                &mut self.particles,
+                0.5 * self.case.particles.l0,
+            );
             self.record_body(keel_before, dt);
         }
         if st.ppe_converged {
@@ -364,14 +370,26 @@ impl Simulation {
     }
 
     /// Whether particle `i` is interior fluid for the Courant check: full support (number density
-    /// at least `n_full`), not on the free surface and no free-surface neighbour. Jets and
+    /// at least `n_full`), not on the free surface, no free-surface neighbour and not in contact
+    /// with a body. Jets and
     /// splashes, one or two particles thick and legitimately fast, are left out.
     fn interior(&self, i: usize, n_full: Real) -> bool {
         let (p, nb) = (&self.particles, &self.stepper.nb);
         if p.surface[i] || p.n[i] < n_full || nb.offsets.len() != p.len() + 1 {
             return false;
         }
-        !nb.j[nb.range(i)].iter().any(|&j| p.surface[j as usize])
+        // Fluid in contact with a body (the surface detector's body-contact rule) is left out as
+        // well: the jet sheet running up an entering wedge is never flagged free surface, and it
+        // is legitimately fast (Wagner: twice the wetting speed, 2ċ = πV/tan β, 27 m/s on a 20°
+        // side at 3.13 m/s).
+        let contact2 = self.stepper.detector.contact_distance.powi(2);
+        !nb.range(i).any(|k| {
+            let j = nb.j[k] as usize;
+            p.surface[j]
+                || (p.kind[j] == Kind::Wall
+                    && p.body[j] != crate::particles::NO_BODY
+                    && nb.dr[k].norm2() < contact2)
+        })
     }
 
     /// Names of the `series.csv` columns.

@@ -13,7 +13,7 @@
 //! 3. **Neighbours at r*.** The list is rebuilt at the predicted positions; everything below is
 //!    evaluated there.
 //! 4. **Number density and free surface.** ⟨n*⟩ by eq. (5); ⟨F⟩ by eq. (10); surface particles by
-//!    eq. (11) with the density pre-filter of [`crate::surface`]. Surface particles, and wall
+//!    eq. (11) with the density pre-filter and the body-contact rule of [`crate::surface`]. Surface particles, and wall
 //!    particles with no fluid neighbour, are Dirichlet particles with P = 0.
 //! 5. **Pressure.** The mixed-source PPE eq. (9) with ⟨∇·u*⟩ by eq. (6) is assembled
 //!    ([`crate::pressure`]) and solved for P^{n+1}, warm-started from Pⁿ.
@@ -166,6 +166,7 @@ impl Stepper {
             detector: SurfaceDetector {
                 alpha: case.surface.alpha,
                 density_threshold: case.surface.density_threshold,
+                contact_distance: case.surface.contact_distance * l0,
             },
             nb: Neighbors::default(),
             pos_star: Vec::new(),
@@ -251,7 +252,7 @@ impl Stepper {
         let f = operators::asymmetry(nb, &r);
         let div = operators::divergence(nb, &r, &p.vel);
         lap(&mut self.timings.operators);
-        p.surface = self.detector.detect(&r, &p.kind, &p.n, &f);
+        p.surface = self.detector.detect(&r, &p.kind, &p.body, nb, &p.n, &f);
         let kind = &p.kind;
         let dirichlet: Vec<bool> = (0..p.len())
             .into_par_iter()

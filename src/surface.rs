@@ -14,10 +14,28 @@
 //! fluid crowds on one side of it — a wall particle at the spray root of an entering wedge, where
 //! the fluid is squeezed against the body — F is large. Without this filter those wall particles
 //! got P = 0 exactly where the impact pressure peaks, and fluid piled up against them.
+//!
+//! Body contact (optional, `surface.contact_distance`, off by default): a fluid particle that
+//! passes the density pre-filter and has a wall particle of a rigid body within
+//! `contact_distance`·l0 (1.5 recommended) is never a surface particle, whatever its F. The fluid pressed against an entering body is squeezed into an
+//! irregular layer whose neighbourhoods are lopsided (close wall particles weigh up to twice a
+//! lattice neighbour), so the asymmetry test flags most of it as free surface: measured on the
+//! constant-velocity wedge at l0 = 0.005 m, 70–90 % of the fluid within 1.5 l0 of the wedge at
+//! 10 ms after entry, with P = 0 where the body must push the fluid. The body then drives only
+//! that layer, not the potential flow below it, and the impact force comes out at a quarter of
+//! Wagner's. 1.5 l0 reaches the first row of fluid against the wall layer (l0 away, and up to
+//! half a spacing more when the layer is disordered) but not the second row (2 l0). The
+//! measured dependence of the force coefficient on this radius is in docs/validation.md. With
+//! the rule the constant-velocity force comes close to generalized Wagner, but in longer and
+//! more violent runs (the full drop at the paper's resolution, the 20° tilt) bulk particles are
+//! kicked past the Courant limit some 15 ms after entry, so it is not yet the default.
+//! Tank walls are left to the asymmetry test: the validated still-water and dam-break results
+//! were obtained that way, and no tank wall enters the fluid at speed.
 
 use crate::kernel::Reference;
 use crate::math::{Real, Vector};
-use crate::particles::Kind;
+use crate::neighbors::Neighbors;
+use crate::particles::{Kind, NO_BODY};
 use rayon::prelude::*;
 
 /// Settings of the free-surface detection.
@@ -27,20 +45,42 @@ pub struct SurfaceDetector {
     pub alpha: Real,
     /// Number-density pre-filter: n < threshold·n⁰ marks a surface particle.
     pub density_threshold: Real,
+    /// Body contact: fluid with a body's wall particle closer than this (m) is never surface
+    /// (zero: off).
+    pub contact_distance: Real,
 }
 
 impl SurfaceDetector {
-    /// Flags the free-surface particles from number densities `n` and asymmetry vectors `f`.
-    pub fn detect(&self, r: &Reference, kind: &[Kind], n: &[Real], f: &[Vector]) -> Vec<bool> {
+    /// Flags the free-surface particles from number densities `n` and asymmetry vectors `f`;
+    /// `body` and the neighbour lists `nb` serve the body-contact rule.
+    pub fn detect(
+        &self,
+        r: &Reference,
+        kind: &[Kind],
+        body: &[u32],
+        nb: &Neighbors,
+        n: &[Real],
+        f: &[Vector],
+    ) -> Vec<bool> {
         let alpha = self.alpha * r.f0;
         let nmin = self.density_threshold * r.n0;
+        let contact2 = self.contact_distance * self.contact_distance;
+        let touches_body = |i: usize| {
+            contact2 > 0.0
+                && nb.range(i).any(|k| {
+                    let j = nb.j[k] as usize;
+                    kind[j] == Kind::Wall && body[j] != NO_BODY && nb.dr[k].norm2() < contact2
+                })
+        };
         (0..kind.len())
             .into_par_iter()
             .with_min_len(1024)
             .map(|i| {
                 kind[i] != Kind::Dummy
                     && (n[i] < nmin
-                        || ((kind[i] == Kind::Fluid || n[i] < r.n0) && f[i].norm() > alpha))
+                        || ((kind[i] == Kind::Fluid || n[i] < r.n0)
+                            && f[i].norm() > alpha
+                            && !(kind[i] == Kind::Fluid && touches_body(i))))
             })
             .collect()
     }

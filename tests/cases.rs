@@ -233,7 +233,7 @@ fn resumed_run_matches_uninterrupted_run() {
         let mut c = Case::load("wedge-constant-velocity").unwrap();
         c.apply(&Overrides {
             l0: Some(0.02),
-            dt: None,
+            dt: Some(0.0005),
             end_time: Some(0.02),
         })
         .unwrap();

@@ -68,7 +68,10 @@ fn free_fall_reaches_the_ideal_entry_velocity() {
 /// c = (π/2) V t / tan β.
 #[test]
 fn constant_velocity_entry_against_wagner_theory() {
-    let case = wedge("wedge-constant-velocity", 0.01, |_| {});
+    // With the surface detector's body-contact rule (off by default, see src/surface.rs).
+    let case = wedge("wedge-constant-velocity", 0.01, |c| {
+        c.surface.contact_distance = 1.5
+    });
     let (rho, v, beta) = (case.physics.density, 3.13f64, 30f64.to_radians());
     let (sim, rows) = run_after_entry(case, 0.025);
     let te = sim.t_entry.unwrap();
@@ -109,12 +112,14 @@ fn constant_velocity_entry_against_wagner_theory() {
     assert!(c > c_karman && c < 1.2 * c_wagner, "wetted half-width {c}");
 }
 
-/// The three tilts at coarse resolution (l0 = 0.01 m) from contact, 20 ms after entry:
+/// Tilts at coarse resolution (l0 = 0.01 m) from contact, 20 ms after entry, with the surface
+/// detector's body-contact distance `contact` (l0; 0: off):
 /// (peak S1, S1 wetting time, R1 wetting time, wetted left, wetted right, v at 20 ms).
-fn tilt_runs() -> Vec<(f64, f64, f64, f64, f64, f64)> {
+fn tilt_runs(names: &[&str], contact: f64) -> Vec<(f64, f64, f64, f64, f64, f64)> {
     let mut out = Vec::new();
-    for name in ["wedge-tilt0", "wedge-tilt10", "wedge-tilt20"] {
+    for &name in names {
         let case = wedge(name, 0.01, |c| {
+            c.surface.contact_distance = contact;
             let b = c.body.as_mut().unwrap();
             b.start = "contact".into();
         });
@@ -153,7 +158,7 @@ fn tilt_runs() -> Vec<(f64, f64, f64, f64, f64, f64)> {
             }
         }
         println!(
-            "{name}: peak S1 {:.0} Pa, R1 {:.0} Pa; S1 wets at {:.1} ms, R1 at {:.1} ms; wetted left {:.3} m, right {:.3} m; v at 20 ms {:.3} m/s",
+            "{name} (contact {contact} l0): peak S1 {:.0} Pa, R1 {:.0} Pa; S1 wets at {:.1} ms, R1 at {:.1} ms; wetted left {:.3} m, right {:.3} m; v at 20 ms {:.3} m/s",
             peak(ks1),
             peak(kr1),
             1e3 * first(ks1),
@@ -167,11 +172,14 @@ fn tilt_runs() -> Vec<(f64, f64, f64, f64, f64, f64)> {
     out
 }
 
+const TILTS: [&str; 3] = ["wedge-tilt0", "wedge-tilt10", "wedge-tilt20"];
+
 /// The paper's findings for the tilts: peak pressure on the left side rises with tilt, and the
-/// left side wets first and more.
+/// left side wets first and more. Run with the body-contact rule off: with it on, the 20° wedge
+/// is stopped by the Courant check at 14.5 ms at this resolution (see docs/validation.md).
 #[test]
 fn tilt_raises_left_pressure_and_wets_left_first() {
-    let out = tilt_runs();
+    let out = tilt_runs(&TILTS, 0.0);
     // Peak pressure at S1 rises with tilt.
     assert!(
         out[0].0 < out[1].0 && out[1].0 < out[2].0,
@@ -190,23 +198,78 @@ fn tilt_raises_left_pressure_and_wets_left_first() {
     }
 }
 
-/// The paper's third finding: the wedge decelerates faster with tilt. This check FAILS at
-/// present and is not run by default. Measured at l0 = 0.01 m, 20 ms after entry: v = 2.857,
-/// 2.969 and 2.827 m/s for tilts 0°, 10° and 20° (the 20° wedge slows most, but the 10° wedge
-/// less than the symmetric one). The vertical force is low at this resolution (43% below
-/// generalized Wagner at constant velocity, see docs/validation.md): the fluid at the spray root
-/// is flagged free surface (P = 0) and crowds to half the particle spacing against the body, so
-/// the pressure peak at the spray root is lost. Run it with `cargo test --release -- --ignored`
-/// to check a fix.
+/// The paper's third finding, for the first two tilts, with the body-contact rule on (the
+/// default): the 10° wedge decelerates faster than the symmetric one.
 #[test]
-#[ignore = "fails: the 10 deg wedge decelerates less than the symmetric one (see docs/validation.md)"]
+fn tilt10_decelerates_faster_than_the_symmetric_wedge() {
+    let out = tilt_runs(&TILTS[..2], 1.5);
+    assert!(
+        out[0].5 > out[1].5,
+        "v at 20 ms: 0° {}, 10° {}",
+        out[0].5,
+        out[1].5
+    );
+}
+
+/// The paper's third finding for all three tilts. This check FAILS at present and is not run by
+/// default: with the body-contact rule on, the 20° wedge at l0 = 0.01 m is stopped by the
+/// Courant check at 14.5 ms after entry (a bulk particle at 21 m/s, after particles near the
+/// nearly flat 10° side were thrown at 100–240 m/s); with it off, the force is too low and the
+/// 10° wedge keeps more speed than the symmetric one (2.857, 2.969, 2.827 m/s). Run it with
+/// `cargo test --release -- --ignored` to check a fix.
+#[test]
+#[ignore = "fails: the 20 deg wedge is stopped by the Courant check at l0 = 0.01 m (see docs/validation.md)"]
 fn tilt_decelerates_faster() {
-    let out = tilt_runs();
+    let out = tilt_runs(&TILTS, 1.5);
     assert!(
         out[0].5 > out[1].5 && out[1].5 > out[2].5,
         "v at 20 ms {:?}",
         out.iter().map(|o| o.5).collect::<Vec<_>>()
     );
+}
+
+/// A wedge held immersed in still water feels its buoyancy: the vertical force, averaged over
+/// the second half of 1 s at rest, equals ρ g A with A the area of the wedge below the calm
+/// surface, within 2 %. This check FAILS at present and is not run by default: measured at
+/// l0 = 0.01 m with the keel 0.1 m deep, 199.8 N/m against ρ g A = 169.7 N/m (+18 %). The wall
+/// layer lies on the outline and the fluid keeps about l0/2 from it, so the fluid sees a wedge
+/// inflated by l0/2 (ρ g A of that wedge: 189.9 N/m, still 5 % below the measured force); see
+/// docs/validation.md. Run it with `cargo test --release -- --ignored` to check a fix.
+#[test]
+#[ignore = "fails: +18 % at l0 = 0.01 m (the wall layer on the outline inflates the body by l0/2; see docs/validation.md)"]
+fn body_at_rest_feels_its_buoyancy() {
+    let depth = 0.1;
+    let case = wedge("wedge-tilt0", 0.01, |c| {
+        c.tank.width = 1.0;
+        c.fluid[0].x = [0.0, 1.0];
+        c.fluid[0].y = [0.0, 0.5];
+        let b = c.body.as_mut().unwrap();
+        b.x = 0.5;
+        b.start = "rest".into();
+        b.drop_height = -depth;
+        b.motion = "prescribed".into();
+        b.velocity = Some([0.0, 0.0]);
+        c.time.end = 1.0;
+    });
+    let (rho, g) = (case.physics.density, case.physics.gravity);
+    let beta = case.body.as_ref().unwrap().deadrise.to_radians();
+    let area = depth * depth / beta.tan();
+    let mut sim = Simulation::new(case);
+    let (mut sum, mut n) = (0.0, 0);
+    while sim.t < 1.0 - 1e-9 {
+        sim.step().unwrap();
+        if sim.t > 0.5 {
+            sum += sim.bodies.list[0].force.y;
+            n += 1;
+        }
+    }
+    let f = sum / n as f64;
+    let f0 = rho * g * area;
+    println!(
+        "buoyancy: mean force_y over 0.5-1 s {f:.2} N/m vs rho g A = {f0:.2} N/m ({:+.2}%)",
+        100.0 * (f - f0) / f0
+    );
+    assert!((f - f0).abs() < 0.02 * f0, "buoyancy {f} vs {f0}");
 }
 
 /// With gravity off, a wedge held in water at rest stays at rest with no spurious force.
