@@ -59,6 +59,38 @@ pub fn divergence(nb: &Neighbors, r: &Reference, phi: &[Vector]) -> Vec<Real> {
     })
 }
 
+/// Eqs. (5), (10) and (6) in one pass over the neighbour pairs: number density ⟨n⟩_i, asymmetry
+/// ⟨F⟩_i and divergence ⟨∇·Φ⟩_i, each summed over the pairs in the same order as
+/// [`number_density`], [`asymmetry`] and [`divergence`], so the results are identical to theirs.
+/// The three read the same pair data (W, r_ij); one pass reads it once (see BENCHMARKS.md).
+pub fn density_asymmetry_divergence(
+    nb: &Neighbors,
+    r: &Reference,
+    phi: &[Vector],
+) -> (Vec<Real>, Vec<Vector>, Vec<Real>) {
+    let c = r.grad_coef();
+    let all = per_particle(phi.len(), |i| {
+        let (mut n, mut f, mut s) = (0.0, Vector::ZERO, 0.0);
+        for k in nb.range(i) {
+            let (d, w) = (nb.dr[k], nb.w[k]);
+            let d2 = d.norm2();
+            n += w;
+            f -= (w / d2.sqrt()) * d;
+            s += (phi[nb.j[k] as usize] - phi[i]).dot(d) / d2 * w;
+        }
+        (n, c * f, c * s)
+    });
+    let mut n = Vec::with_capacity(all.len());
+    let mut f = Vec::with_capacity(all.len());
+    let mut div = Vec::with_capacity(all.len());
+    for (a, b, d) in all {
+        n.push(a);
+        f.push(b);
+        div.push(d);
+    }
+    (n, f, div)
+}
+
 /// Laplacian of a vector field, eq. (7) applied per component:
 /// ⟨∇²Φ⟩_i = (2D/(n⁰λ)) Σ_{j≠i} (Φ_j − Φ_i) W(|r_j − r_i|), with the Laplacian's radius.
 pub fn laplacian_vector(nb: &Neighbors, r: &Reference, phi: &[Vector]) -> Vec<Vector> {
@@ -247,6 +279,31 @@ mod tests {
         };
         let ed = rms(&|i| dv[i] + 2.0) / 2.0;
         assert!(ed < 0.10, "divergence relative RMS error {ed}");
+    }
+
+    #[test]
+    fn fused_pass_equals_the_separate_operators() {
+        let (n, l0) = (25, 0.01);
+        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+        let p = lattice(n, l0, 0.2);
+        let nb = neighbors::build(&p, &r).unwrap();
+        let v: Vec<Vector> = p
+            .pos
+            .iter()
+            .map(|q| Vector::new(q.y.sin(), 3.0 * q.x * q.y))
+            .collect();
+        let (dn, df, dd) = density_asymmetry_divergence(&nb, &r, &v);
+        let (sn, sf, sd) = (
+            number_density(&nb),
+            asymmetry(&nb, &r),
+            divergence(&nb, &r, &v),
+        );
+        for i in 0..p.len() {
+            assert_eq!(dn[i].to_bits(), sn[i].to_bits(), "n at {i}");
+            assert_eq!(df[i].x.to_bits(), sf[i].x.to_bits(), "F.x at {i}");
+            assert_eq!(df[i].y.to_bits(), sf[i].y.to_bits(), "F.y at {i}");
+            assert_eq!(dd[i].to_bits(), sd[i].to_bits(), "div at {i}");
+        }
     }
 
     #[test]

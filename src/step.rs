@@ -248,9 +248,8 @@ impl Stepper {
         lap(&mut self.timings.neighbors);
 
         // 4. Number density, asymmetry, divergence at r*.
-        p.n = operators::number_density(nb);
-        let f = operators::asymmetry(nb, &r);
-        let div = operators::divergence(nb, &r, &p.vel);
+        let (n, f, div) = operators::density_asymmetry_divergence(nb, &r, &p.vel);
+        p.n = n;
         lap(&mut self.timings.operators);
         p.surface = self.detector.detect(&r, &p.kind, &p.body, nb, &p.n, &f);
         let kind = &p.kind;
