@@ -1,9 +1,16 @@
 //! The benchmark behind `mps bench`: a fixed case stepped a fixed number of times, reporting
 //! per-phase milliseconds per step, PPE iterations per step and peak memory. It is a
 //! measurement, not a test: nothing here fails on machine speed.
+//!
+//! The accuracy of the pressure solve is reported with the timings: the last timed step is
+//! repeated from the same state with the PPE solved to a relative residual of
+//! [`REFERENCE_TOLERANCE`], and the largest pressure difference between the two is given, in Pa
+//! and relative to the largest pressure of the reference.
 
 use crate::case::Case;
+use crate::math::Real;
 use crate::simulation::Simulation;
+use crate::step::Stepper;
 use std::time::Instant;
 
 /// The benchmark's default case: the dam break scaled to a column 1.2 m wide and 2.4 m high at
@@ -26,6 +33,31 @@ y = [0.0, 2.4]
 frames = false
 "#;
 
+/// Relative residual of the reference solve the benchmark compares the pressure against.
+pub const REFERENCE_TOLERANCE: Real = 1e-12;
+
+/// Default warm-up steps for a case with a body (started in contact by [`bench_case`]): at
+/// the wedge presets' 3.1 m/s entry velocity and Δt = 0.5 ms, 25 steps put the keel about
+/// 8 l0 deep, in the middle of the impact.
+pub const BODY_WARMUP: usize = 25;
+
+/// Default warm-up steps for a case without a body.
+pub const PLAIN_WARMUP: usize = 5;
+
+/// The case benchmarked for `name` (a preset or a case file; `None`: [`BENCH_CASE`]). A body
+/// is started in contact with the water (`start = "contact"`), so that the timed steps are
+/// impact steps rather than free fall through air.
+pub fn bench_case(name: Option<&str>) -> Result<Case, String> {
+    let mut c = match name {
+        Some(n) => Case::load(n)?,
+        None => Case::from_toml(BENCH_CASE)?,
+    };
+    if let Some(b) = c.body.as_mut() {
+        b.start = "contact".into();
+    }
+    Ok(c)
+}
+
 /// Results of one benchmark run.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct BenchReport {
@@ -35,6 +67,8 @@ pub struct BenchReport {
     pub particles: usize,
     /// Fluid particles.
     pub fluid: usize,
+    /// Untimed steps before the timed ones.
+    pub warmup: usize,
     /// Timed steps.
     pub steps: usize,
     /// Rayon threads.
@@ -45,8 +79,28 @@ pub struct BenchReport {
     pub median_step_ms: f64,
     /// Mean PPE iterations per timed step.
     pub ppe_iterations: f64,
-    /// Peak resident memory of the process (MB), from /proc/self/status.
+    /// Relative residual the PPE is solved to.
+    pub ppe_tolerance: f64,
+    /// Peak resident memory of the process (MB), from /proc/self/status, before the
+    /// reference solve.
     pub peak_memory_mb: f64,
+    /// Accuracy of the last timed step against a [`REFERENCE_TOLERANCE`] solve.
+    pub accuracy: Option<Accuracy>,
+}
+
+/// The pressure of the last timed step against the same step solved to
+/// [`REFERENCE_TOLERANCE`] (both after the step's handling of negative pressures, i.e. the
+/// pressure the correction uses).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Accuracy {
+    /// max_i |P_i − P_i^ref| (Pa).
+    pub max_abs_pa: f64,
+    /// max_i |P_i − P_i^ref| / max_i |P_i^ref|.
+    pub max_rel: f64,
+    /// max_i |P_i^ref| (Pa).
+    pub max_pressure_pa: f64,
+    /// Iterations of the reference solve.
+    pub reference_iterations: usize,
 }
 
 /// Peak resident set size in MB (VmHWM), or 0 where /proc is unavailable.
@@ -63,7 +117,43 @@ pub fn peak_memory_mb() -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
-/// Steps `case` `warmup` times untimed, then `steps` times timed.
+/// The state a step starts from, kept to repeat the step with a reference solve.
+struct Snapshot {
+    particles: crate::particles::Particles,
+    bodies: crate::body::Bodies,
+    nb: crate::neighbors::Neighbors,
+    steps: u64,
+    t: Real,
+    dt: Real,
+}
+
+/// Repeats the step that started from `s` with the PPE solved to [`REFERENCE_TOLERANCE`] and
+/// compares its pressure with `p` (the pressure the benchmarked step produced).
+fn accuracy(case: &Case, s: Snapshot, p: &[Real]) -> Result<Accuracy, String> {
+    let mut c = case.clone();
+    c.pressure.tolerance = REFERENCE_TOLERANCE;
+    c.pressure.max_iterations = c.pressure.max_iterations.max(10_000);
+    let mut stepper = Stepper::new(&c);
+    stepper.nb = s.nb;
+    stepper.steps = s.steps;
+    let (mut particles, mut bodies) = (s.particles, s.bodies);
+    bodies.t = s.t;
+    let st = stepper.step(&mut particles, s.dt, &mut bodies)?;
+    let (mut max_abs, mut max_p) = (0.0_f64, 0.0_f64);
+    for (a, b) in p.iter().zip(&particles.p) {
+        max_abs = max_abs.max((a - b).abs());
+        max_p = max_p.max(b.abs());
+    }
+    Ok(Accuracy {
+        max_abs_pa: max_abs,
+        max_rel: if max_p > 0.0 { max_abs / max_p } else { 0.0 },
+        max_pressure_pa: max_p,
+        reference_iterations: st.ppe_iterations,
+    })
+}
+
+/// Steps `case` `warmup` times untimed, then `steps` times timed; then repeats the last timed
+/// step with a reference solve (see the module notes).
 pub fn run(case: Case, warmup: usize, steps: usize) -> Result<BenchReport, String> {
     let mut sim = Simulation::new(case);
     for _ in 0..warmup {
@@ -72,7 +162,18 @@ pub fn run(case: Case, warmup: usize, steps: usize) -> Result<BenchReport, Strin
     let before = sim.stepper.timings;
     let it_before = sim.stepper.ppe_iterations_total;
     let mut step_ms = Vec::with_capacity(steps);
-    for _ in 0..steps {
+    let mut snapshot = None;
+    for k in 0..steps {
+        if k + 1 == steps {
+            snapshot = Some(Snapshot {
+                particles: sim.particles.clone(),
+                bodies: sim.bodies.clone(),
+                nb: sim.stepper.nb.clone(),
+                steps: sim.stepper.steps,
+                t: sim.t,
+                dt: sim.next_dt(),
+            });
+        }
         let t0 = Instant::now();
         sim.step()?;
         step_ms.push(t0.elapsed().as_secs_f64() * 1e3);
@@ -87,10 +188,16 @@ pub fn run(case: Case, warmup: usize, steps: usize) -> Result<BenchReport, Strin
         step_ms[step_ms.len() / 2]
     };
     let c = sim.counts();
+    let peak = peak_memory_mb();
+    let accuracy = match snapshot {
+        Some(s) => Some(accuracy(&sim.case, s, &sim.particles.p)?),
+        None => None,
+    };
     Ok(BenchReport {
         case: sim.case.name.clone(),
         particles: c.total,
         fluid: c.fluid,
+        warmup,
         steps,
         threads: rayon::current_num_threads(),
         ms_per_step: crate::simulation::PhaseMs {
@@ -103,6 +210,8 @@ pub fn run(case: Case, warmup: usize, steps: usize) -> Result<BenchReport, Strin
         },
         median_step_ms: median,
         ppe_iterations: (sim.stepper.ppe_iterations_total - it_before) as f64 / n,
-        peak_memory_mb: peak_memory_mb(),
+        ppe_tolerance: sim.case.pressure.tolerance,
+        peak_memory_mb: peak,
+        accuracy,
     })
 }

@@ -65,11 +65,12 @@ enum Command {
     },
     /// Time a fixed case for a fixed number of steps and print per-phase costs.
     Bench {
-        /// Case file or preset (default: a 119 000-particle dam break).
+        /// Case file or preset (default: a 121 000-particle dam break). A body is started in
+        /// contact with the water.
         case: Option<String>,
-        /// Untimed steps first.
-        #[arg(long, default_value_t = 5)]
-        warmup: usize,
+        /// Untimed steps first (default: 25 with a body, to reach mid-impact; 5 without).
+        #[arg(long)]
+        warmup: Option<usize>,
         /// Timed steps.
         #[arg(long, default_value_t = 20)]
         steps: usize,
@@ -276,10 +277,12 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
             threads: nt,
             json,
         } => {
-            let mut c = match case {
-                Some(n) => Case::load(&n).map_err(bad)?,
-                None => Case::from_toml(mps::bench::BENCH_CASE).map_err(bad)?,
-            };
+            let mut c = mps::bench::bench_case(case.as_deref()).map_err(bad)?;
+            let warmup = warmup.unwrap_or(if c.body.is_some() {
+                mps::bench::BODY_WARMUP
+            } else {
+                mps::bench::PLAIN_WARMUP
+            });
             c.apply(&Overrides {
                 l0,
                 dt: None,
@@ -307,9 +310,19 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                     r.median_step_ms
                 );
                 println!(
-                    "PPE iterations/step {:.1}; peak memory {:.0} MB",
-                    r.ppe_iterations, r.peak_memory_mb
+                    "PPE iterations/step {:.1} (tolerance {:.0e}); peak memory {:.0} MB",
+                    r.ppe_iterations, r.ppe_tolerance, r.peak_memory_mb
                 );
+                if let Some(a) = r.accuracy {
+                    println!(
+                        "last step against a {:.0e} solve ({} iterations): max |dP| {:.3e} Pa, max |dP| / max |P| {:.3e} (max |P| {:.1} Pa)",
+                        mps::bench::REFERENCE_TOLERANCE,
+                        a.reference_iterations,
+                        a.max_abs_pa,
+                        a.max_rel,
+                        a.max_pressure_pa
+                    );
+                }
             }
             Ok(())
         }
