@@ -7,6 +7,10 @@ use rayon::prelude::*;
 pub trait Preconditioner: Send + Sync {
     /// z ← M⁻¹ r. `z` has the length of `r`; its previous contents are overwritten.
     fn apply(&self, r: &[f64], z: &mut [f64]);
+
+    /// Adapts a preconditioner built for an earlier matrix to `a` (same size) where that is
+    /// cheap, before it is reused for `a`. The default keeps it unchanged.
+    fn refresh(&mut self, _a: &Csr) {}
 }
 
 /// Jacobi (diagonal) preconditioner: M = diag(A).
@@ -27,6 +31,11 @@ impl Jacobi {
 }
 
 impl Preconditioner for Jacobi {
+    /// The diagonal of `a`: as cheap as the reuse, so always current.
+    fn refresh(&mut self, a: &Csr) {
+        *self = Jacobi::new(a);
+    }
+
     fn apply(&self, r: &[f64], z: &mut [f64]) {
         z.par_chunks_mut(ROW_CHUNK)
             .zip(r.par_chunks(ROW_CHUNK))

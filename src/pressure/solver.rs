@@ -56,8 +56,10 @@ impl PrecondKind {
 ///
 /// A solver may keep the preconditioner it built for one matrix and reuse it for the next ones
 /// of the same size (any fixed symmetric positive definite preconditioner keeps CG valid; it only
-/// costs iterations when the matrix has drifted); [`PressureSolver::invalidate`] makes the next
-/// solve build a new one.
+/// costs iterations when the matrix has drifted); before each reuse the preconditioner is
+/// refreshed for the new matrix where that is cheap ([`Preconditioner::refresh`]: the AMG's
+/// finest level, the Jacobi diagonal). [`PressureSolver::invalidate`] makes the next solve build
+/// a new one.
 pub trait PressureSolver: Send {
     /// Drops the kept preconditioner.
     fn invalidate(&mut self);
@@ -180,14 +182,16 @@ impl BiCgStab {
     }
 }
 
-/// The kept preconditioner if it fits `a`, else a new one (which is then kept).
+/// The kept preconditioner if it fits `a` (refreshed for `a`, see
+/// [`Preconditioner::refresh`]), else a new one (which is then kept).
 fn preconditioner<'a>(
     kept: &'a mut Option<(usize, Box<dyn Preconditioner>)>,
     kind: PrecondKind,
     a: &Csr,
 ) -> &'a dyn Preconditioner {
-    if kept.as_ref().is_none_or(|(n, _)| *n != a.nrows) {
-        *kept = Some((a.nrows, kind.build(a)));
+    match kept {
+        Some((n, m)) if *n == a.nrows => m.refresh(a),
+        _ => *kept = Some((a.nrows, kind.build(a))),
     }
     kept.as_ref().unwrap().1.as_ref()
 }
