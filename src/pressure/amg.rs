@@ -184,10 +184,92 @@ impl Default for Knobs {
     }
 }
 
+/// A matrix as the V-cycle stores it: the pattern of a [`Csr`] with 32-bit row pointers and
+/// the values rounded to `f32`. The cycle reads every operator two to four times per
+/// application and is limited by memory bandwidth; 8 instead of 12 bytes per entry make it
+/// ≈ 25 % cheaper. The vectors and all arithmetic stay `f64` (an `f32` value converts to
+/// `f64` exactly), so the cycle is the exact V-cycle of the rounded operators `Ã` (relative
+/// change ≤ 2⁻²⁴ per entry, and `Ã` is symmetric when `A` is): still a fixed symmetric positive
+/// definite preconditioner, while CG itself works on the `f64` matrix and reaches its
+/// tolerance on the true residual.
+#[derive(Clone, Debug, Default)]
+struct Csr32 {
+    nrows: usize,
+    ncols: usize,
+    indptr: Vec<u32>,
+    indices: Vec<u32>,
+    values: Vec<f32>,
+}
+
+impl Csr32 {
+    /// The rounded copy of `a`.
+    fn from_csr(a: &Csr) -> Csr32 {
+        let mut m = Csr32::default();
+        m.assign(a);
+        m
+    }
+
+    /// Makes `self` the rounded copy of `a`, reusing its storage.
+    fn assign(&mut self, a: &Csr) {
+        assert!(
+            a.nnz() <= u32::MAX as usize,
+            "too many entries for 32-bit row pointers"
+        );
+        self.nrows = a.nrows;
+        self.ncols = a.ncols;
+        self.indptr.clear();
+        self.indptr.extend(a.indptr.iter().map(|&p| p as u32));
+        self.indices.clone_from(&a.indices);
+        self.values.resize(a.nnz(), 0.0);
+        const ENTRIES: usize = 16 * ROW_CHUNK;
+        self.values
+            .par_chunks_mut(ENTRIES)
+            .zip(a.values.par_chunks(ENTRIES))
+            .for_each(|(o, v)| {
+                for (o, v) in o.iter_mut().zip(v) {
+                    *o = *v as f32;
+                }
+            });
+    }
+
+    /// Number of stored entries.
+    fn nnz(&self) -> usize {
+        self.indices.len()
+    }
+
+    /// (A x)_i for one row.
+    #[inline]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let (lo, hi) = (self.indptr[i] as usize, self.indptr[i + 1] as usize);
+        self.indices[lo..hi]
+            .iter()
+            .zip(&self.values[lo..hi])
+            .map(|(&j, &a)| f64::from(a) * x[j as usize])
+            .sum()
+    }
+
+    /// y = A x, rows in parallel.
+    fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        for_rows(y, |i| self.row_dot(i, x));
+    }
+
+    /// The matrix with `f64` values (for the tests' inspection of the hierarchy).
+    #[cfg(test)]
+    fn to_csr(&self) -> Csr {
+        Csr {
+            nrows: self.nrows,
+            ncols: self.ncols,
+            indptr: self.indptr.iter().map(|&p| p as usize).collect(),
+            indices: self.indices.clone(),
+            values: self.values.iter().map(|&v| f64::from(v)).collect(),
+        }
+    }
+}
+
 /// One level of the hierarchy.
 struct Level {
-    /// The operator on this level.
-    a: Csr,
+    /// The operator on this level, as the cycle stores it.
+    a: Csr32,
     /// `1 / a_ii` (1 where the diagonal vanishes).
     inv_diag: Vec<f64>,
     /// Upper estimate `ρ̂` of `ρ(D⁻¹A)` on this level.
@@ -196,19 +278,19 @@ struct Level {
     transfer: Option<Transfer>,
 }
 
-/// Prolongation `P` (fine × coarse) and restriction `R = Pᵀ`.
+/// Prolongation `P` (fine × coarse) and restriction `R = Pᵀ`, as the cycle stores them.
 struct Transfer {
-    p: Csr,
-    r: Csr,
+    p: Csr32,
+    r: Csr32,
 }
 
 /// What [`coarsen`] produces for one level.
 struct LevelSetup {
     inv_diag: Vec<f64>,
     rho: f64,
-    /// Transfer operators and the Galerkin operator of the next level, unless this level is
-    /// the coarsest.
-    next: Option<(Transfer, Csr)>,
+    /// Prolongation `P`, restriction `R = Pᵀ` and the Galerkin operator of the next level,
+    /// unless this level is the coarsest.
+    next: Option<(Csr, Csr, Csr)>,
 }
 
 /// How the coarsest level is solved.
@@ -255,14 +337,22 @@ impl Amg {
         let mut levels: Vec<Level> = Vec::new();
         // The finest level needs its own copy of `a`; the copy (memory bound) overlaps the
         // sequential aggregation of the first level.
-        let (mut setup, mut a_level) = rayon::join(|| coarsen(a, 0, opts, &knobs), || a.clone());
+        let (mut setup, mut a32) =
+            rayon::join(|| coarsen(a, 0, opts, &knobs), || Csr32::from_csr(a));
+        let mut coarsest: Option<Csr> = None;
         loop {
-            let (transfer, coarse_a) = setup
-                .next
-                .take()
-                .map_or((None, None), |(t, c)| (Some(t), Some(c)));
+            let (transfer, coarse_a) = match setup.next.take() {
+                Some((p, r, c)) => {
+                    let t = Transfer {
+                        p: Csr32::from_csr(&p),
+                        r: Csr32::from_csr(&r),
+                    };
+                    (Some(t), Some(c))
+                }
+                None => (None, None),
+            };
             levels.push(Level {
-                a: a_level,
+                a: a32,
                 inv_diag: setup.inv_diag,
                 rho: setup.rho,
                 transfer,
@@ -270,7 +360,8 @@ impl Amg {
             match coarse_a {
                 Some(c) => {
                     setup = coarsen(&c, levels.len(), opts, &knobs);
-                    a_level = c;
+                    a32 = Csr32::from_csr(&c);
+                    coarsest = Some(c);
                 }
                 None => break,
             }
@@ -278,8 +369,9 @@ impl Amg {
 
         let last = levels.last().expect("at least one level");
         let dense_limit = (DENSE_LIMIT_FACTOR * opts.coarse_size).max(1000);
+        // The exact coarsest solve factorises the f64 operator.
         let coarse = (last.a.nrows <= dense_limit)
-            .then(|| DenseCholesky::factor(&last.a))
+            .then(|| DenseCholesky::factor(coarsest.as_ref().unwrap_or(a)))
             .flatten()
             .map_or(
                 CoarseSolver::Jacobi {
@@ -443,7 +535,7 @@ impl Preconditioner for Amg {
             .map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 })
             .collect();
         fine.rho = gersh;
-        fine.a.clone_from(a);
+        fine.a.assign(a);
     }
 
     /// z ← M⁻¹ r: one V-cycle from a zero initial guess.
@@ -504,7 +596,7 @@ fn coarsen(a: &Csr, l: usize, opts: &AmgOptions, knobs: &Knobs) -> LevelSetup {
     };
     let p = smooth_prolongator(smoothing_matrix, &t, steps);
     let (r, ac) = galerkin(a, &p);
-    setup.next = Some((Transfer { p, r }, ac));
+    setup.next = Some((p, r, ac));
     setup
 }
 
@@ -1052,12 +1144,12 @@ fn tridiagonal_max_eigenvalue(alpha: &[f64], beta: &[f64]) -> f64 {
 }
 
 /// `r ← b − A x`.
-fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) {
+fn residual(a: &Csr32, b: &[f64], x: &[f64], r: &mut [f64]) {
     for_rows(r, |i| b[i] - a.row_dot(i, x));
 }
 
 /// `x ← x + P x_c` (prolongation of the coarse correction).
-fn prolong_add(p: &Csr, xc: &[f64], x: &mut [f64]) {
+fn prolong_add(p: &Csr32, xc: &[f64], x: &mut [f64]) {
     x.par_chunks_mut(ROW_CHUNK)
         .enumerate()
         .for_each(|(c, chunk)| {
@@ -1071,7 +1163,7 @@ fn prolong_add(p: &Csr, xc: &[f64], x: &mut [f64]) {
 /// One damped-Jacobi sweep `x ← x + ω D⁻¹ (b − A x)`; with `zero` the incoming `x` is
 /// taken as zero, so the sweep is just `x ← ω D⁻¹ b`. `t` is scratch.
 fn jacobi(
-    a: &Csr,
+    a: &Csr32,
     inv_diag: &[f64],
     omega: f64,
     b: &[f64],
@@ -1109,7 +1201,7 @@ fn jacobi(
 /// are scratch.
 #[allow(clippy::too_many_arguments)]
 fn chebyshev(
-    a: &Csr,
+    a: &Csr32,
     inv_diag: &[f64],
     lo: f64,
     hi: f64,
@@ -1471,10 +1563,20 @@ mod tests {
             coarse_size: 10,
             ..AmgOptions::default()
         };
+        let setup = coarsen(&a, 0, &opts, &Knobs::default());
+        let (p, _, ac) = setup.next.as_ref().unwrap();
+        // The cycle stores the same operators, rounded to f32.
         let amg = Amg::new(&a, &opts);
         assert!(amg.levels() >= 2);
-        let p = &amg.levels[0].transfer.as_ref().unwrap().p;
-        let ac = &amg.levels[1].a;
+        let close = |m32: &Csr32, m: &Csr| {
+            let r = m32.to_csr();
+            assert_eq!((&r.indptr, &r.indices), (&m.indptr, &m.indices));
+            for (x, y) in r.values.iter().zip(&m.values) {
+                assert!((x - y).abs() <= 1e-7 * y.abs(), "{x} vs {y}");
+            }
+        };
+        close(&amg.levels[0].transfer.as_ref().unwrap().p, p);
+        close(&amg.levels[1].a, ac);
         let (da, dp, dac) = (dense(&a), dense(p), dense(ac));
         let (n, nc) = (a.nrows, p.ncols);
         assert_eq!((ac.nrows, ac.ncols), (nc, nc));
@@ -1506,8 +1608,8 @@ mod tests {
 
         // A product spanning several row chunks against a row-by-row reference (BTreeMap).
         let big = lattice(80);
-        let h = Amg::new(&big, &AmgOptions::default());
-        let bp = &h.levels[0].transfer.as_ref().unwrap().p;
+        let big_setup = coarsen(&big, 0, &AmgOptions::default(), &Knobs::default());
+        let bp = &big_setup.next.as_ref().unwrap().0;
         let prod = spgemm(&big, bp);
         assert!(big.nrows > 2 * ROW_CHUNK);
         for i in 0..big.nrows {
@@ -1565,7 +1667,7 @@ mod tests {
                     let mut zc = vec![0.0; a.nrows];
                     Amg::new(&a, &cheb).apply(&b, &mut zc);
                     z.extend_from_slice(&zc);
-                    let mats: Vec<(Vec<usize>, Vec<u32>, Vec<u64>)> = amg
+                    let mats: Vec<(Vec<u32>, Vec<u32>, Vec<u32>)> = amg
                         .levels
                         .iter()
                         .map(|l| {
@@ -2020,7 +2122,12 @@ mod tests {
             timed("level 0 total", reps, || coarsen(&a, 0, &opts, &knobs));
             let amg = timed("Amg::new", reps, || Amg::new(&a, &opts));
             let last = &amg.levels.last().unwrap().a;
-            timed("dense Cholesky", reps, || DenseCholesky::factor(last));
+            timed("dense Cholesky", reps, || {
+                DenseCholesky::factor(&last.to_csr())
+            });
+            timed("matvec (f32 cycle copy)", reps, || {
+                amg.levels[0].a.matvec(&x, &mut y)
+            });
             let mut z = vec![0.0; a.nrows];
             timed("apply (V-cycle)", reps, || amg.apply(&x, &mut z));
             timed("apply, work allocated", reps, || {
@@ -2037,7 +2144,7 @@ mod tests {
                     lev.a.nnz() as f64 / n,
                     lev.transfer.as_ref().map_or(0, |t| t.p.nnz()) as f64 / n,
                     lev.rho,
-                    lanczos_max(&lev.a, &lev.inv_diag, 40) / LANCZOS_SAFETY
+                    lanczos_max(&lev.a.to_csr(), &lev.inv_diag, 40) / LANCZOS_SAFETY
                 );
             }
         });
