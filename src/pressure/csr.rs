@@ -99,6 +99,28 @@ impl Csr {
         });
     }
 
+    /// y = A x and returns x·y, in one pass (rows in parallel). The dot product is summed like
+    /// [`dot`]: per chunk of [`ROW_CHUNK`] rows in row order, then the chunks in order, so the
+    /// result is the same as `matvec` followed by `dot(x, y)` for any number of threads.
+    pub fn matvec_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
+        debug_assert_eq!(x.len(), self.ncols);
+        debug_assert_eq!(y.len(), self.nrows);
+        let partial: Vec<f64> = y
+            .par_chunks_mut(ROW_CHUNK)
+            .enumerate()
+            .map(|(c, ys)| {
+                let base = c * ROW_CHUNK;
+                let mut s = 0.0;
+                for (k, yi) in ys.iter_mut().enumerate() {
+                    *yi = self.row_dot(base + k, x);
+                    s += x[base + k] * *yi;
+                }
+                s
+            })
+            .collect();
+        partial.iter().sum()
+    }
+
     /// (A x)_i for one row.
     #[inline]
     pub fn row_dot(&self, i: usize, x: &[f64]) -> f64 {

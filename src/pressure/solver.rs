@@ -10,7 +10,7 @@
 //! relative residual.
 
 use super::amg::{Amg, AmgOptions};
-use super::csr::{Csr, axpy, dot, norm};
+use super::csr::{Csr, ROW_CHUNK, axpy, dot, norm};
 use super::precond::{Jacobi, Preconditioner};
 use rayon::prelude::*;
 
@@ -88,6 +88,27 @@ fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
     norm(r)
 }
 
+/// x ← x + α p, r ← r − α q in one pass; returns ‖r‖, summed like [`dot`] (per chunk of
+/// [`ROW_CHUNK`] entries in order, then the chunks in order) so that it does not depend on the
+/// number of threads.
+fn update_solution(alpha: f64, p: &[f64], q: &[f64], x: &mut [f64], r: &mut [f64]) -> f64 {
+    let partial: Vec<f64> = x
+        .par_chunks_mut(ROW_CHUNK)
+        .zip(r.par_chunks_mut(ROW_CHUNK))
+        .zip(p.par_chunks(ROW_CHUNK).zip(q.par_chunks(ROW_CHUNK)))
+        .map(|((xs, rs), (ps, qs))| {
+            let mut s = 0.0;
+            for ((xi, ri), (pi, qi)) in xs.iter_mut().zip(rs.iter_mut()).zip(ps.iter().zip(qs)) {
+                *xi += alpha * pi;
+                *ri -= alpha * qi;
+                s += *ri * *ri;
+            }
+            s
+        })
+        .collect();
+    partial.iter().sum::<f64>().sqrt()
+}
+
 /// Preconditioned conjugate gradient.
 pub struct Cg {
     /// Preconditioner kind.
@@ -133,15 +154,12 @@ impl PressureSolver for Cg {
         let mut rz = dot(&r, &z);
         let mut it = 0;
         while rn / bnorm > tol && it < max_iter {
-            a.matvec(&p, &mut q);
-            let pq = dot(&p, &q);
+            let pq = a.matvec_dot(&p, &mut q);
             if pq <= 0.0 || !pq.is_finite() {
                 break;
             }
             let alpha = rz / pq;
-            axpy(alpha, &p, x);
-            axpy(-alpha, &q, &mut r);
-            rn = norm(&r);
+            rn = update_solution(alpha, &p, &q, x, &mut r);
             it += 1;
             if rn / bnorm <= tol {
                 break;
@@ -150,9 +168,13 @@ impl PressureSolver for Cg {
             let rz_new = dot(&r, &z);
             let beta = rz_new / rz;
             rz = rz_new;
-            p.par_iter_mut()
-                .zip(&z)
-                .for_each(|(pi, zi)| *pi = zi + beta * *pi);
+            p.par_chunks_mut(ROW_CHUNK)
+                .zip(z.par_chunks(ROW_CHUNK))
+                .for_each(|(ps, zs)| {
+                    for (pi, zi) in ps.iter_mut().zip(zs) {
+                        *pi = zi + beta * *pi;
+                    }
+                });
         }
         // Report the true residual, not the recurrence's.
         let res = residual(a, b, x, &mut r) / bnorm;
