@@ -158,6 +158,8 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
     let n = particles.len();
     let rmax2 = rmax * rmax;
     let spos: Vec<Vector> = grid.sorted.par_iter().map(|&j| pos[j as usize]).collect();
+    // With r_e = r_e,lap (the paper's cases) both weights are the same number: computed once.
+    let same_radius = re == rel;
     // A pair is kept when 0 < d² < r_max²: a coincident pair (d = 0) has no direction.
     let keep = |d2: Real| d2 < rmax2 && d2 > 0.0;
     let counts: Vec<usize> = (0..n)
@@ -222,8 +224,9 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
                         let r = d2.sqrt();
                         js[k] = j;
                         drs[k] = d;
-                        ws[k] = weight(r, re);
-                        wls[k] = weight(r, rel);
+                        let w = weight(r, re);
+                        ws[k] = w;
+                        wls[k] = if same_radius { w } else { weight(r, rel) };
                         k += 1;
                     }
                 });
