@@ -237,6 +237,63 @@ impl Csr32 {
         self.indices.len()
     }
 
+    /// [`Csr32::assign`] for the finest level, with what [`diagonal_and_gershgorin`] gives
+    /// computed in the same pass over `a`: `inv_diag` becomes `1 / a_ii` (1 where the diagonal
+    /// vanishes) and the Gershgorin bound of `ρ(D⁻¹A)` is returned.
+    fn assign_finest(&mut self, a: &Csr, inv_diag: &mut Vec<f64>) -> f64 {
+        assert!(
+            a.nnz() <= u32::MAX as usize,
+            "too many entries for 32-bit row pointers"
+        );
+        let n = a.nrows;
+        self.nrows = n;
+        self.ncols = a.ncols;
+        self.indptr.clear();
+        self.indptr.extend(a.indptr.iter().map(|&p| p as u32));
+        self.indices.resize(a.nnz(), 0);
+        self.values.resize(a.nnz(), 0.0);
+        inv_diag.resize(n, 0.0);
+        // Disjoint output slices, one per chunk of rows.
+        let mut pieces = Vec::with_capacity(n.div_ceil(ROW_CHUNK));
+        let (mut irest, mut vrest) = (&mut self.indices[..], &mut self.values[..]);
+        for (c, d) in inv_diag.chunks_mut(ROW_CHUNK).enumerate() {
+            let lo = c * ROW_CHUNK;
+            let len = a.indptr[lo + d.len()] - a.indptr[lo];
+            let (ih, it) = std::mem::take(&mut irest).split_at_mut(len);
+            let (vh, vt) = std::mem::take(&mut vrest).split_at_mut(len);
+            pieces.push((lo, d, ih, vh));
+            irest = it;
+            vrest = vt;
+        }
+        let bound = pieces
+            .into_par_iter()
+            .map(|(lo, d, is, vs)| {
+                let base = a.indptr[lo];
+                is.copy_from_slice(&a.indices[base..base + is.len()]);
+                let mut bound: f64 = 0.0;
+                for (k, di) in d.iter_mut().enumerate() {
+                    let i = lo + k;
+                    let (p0, p1) = (a.indptr[i], a.indptr[i + 1]);
+                    let (mut diag, mut sum) = (0.0, 0.0);
+                    for p in p0..p1 {
+                        let v = a.values[p];
+                        vs[p - base] = v as f32;
+                        sum += v.abs();
+                        if a.indices[p] as usize == i {
+                            diag = v;
+                        }
+                    }
+                    *di = if diag != 0.0 { 1.0 / diag } else { 1.0 };
+                    if diag != 0.0 {
+                        bound = bound.max(sum / diag.abs());
+                    }
+                }
+                bound
+            })
+            .reduce(|| 0.0, f64::max);
+        if bound > 0.0 { bound } else { 1.0 }
+    }
+
     /// (A x)_i for one row.
     #[inline]
     fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
@@ -529,13 +586,7 @@ impl Preconditioner for Amg {
             a.nrows, fine.a.nrows,
             "refresh with a matrix of another size"
         );
-        let (diag, gersh) = diagonal_and_gershgorin(a);
-        fine.inv_diag = diag
-            .iter()
-            .map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 })
-            .collect();
-        fine.rho = gersh;
-        fine.a.assign(a);
+        fine.rho = fine.a.assign_finest(a, &mut fine.inv_diag);
     }
 
     /// z ← M⁻¹ r: one V-cycle from a zero initial guess.
@@ -2120,7 +2171,11 @@ mod tests {
             let ap = timed("A P", reps, || spgemm(&a, &p));
             timed("R (A P)", reps, || spgemm(&p.transpose(), &ap));
             timed("level 0 total", reps, || coarsen(&a, 0, &opts, &knobs));
-            let amg = timed("Amg::new", reps, || Amg::new(&a, &opts));
+            let mut amg = timed("Amg::new", reps, || Amg::new(&a, &opts));
+            timed("refresh (finest level)", reps, || amg.refresh(&a));
+            timed("diagonal, f32 copy", reps, || {
+                (diagonal_and_gershgorin(&a), Csr32::from_csr(&a))
+            });
             let last = &amg.levels.last().unwrap().a;
             timed("dense Cholesky", reps, || {
                 DenseCholesky::factor(&last.to_csr())
