@@ -198,9 +198,27 @@ fn pin_floating_groups(m: &mut Csr) -> usize {
             d > off * (1.0 + 1e-12)
         })
         .collect();
-    // Everything reachable from an anchored row is anchored: one breadth-first sweep.
-    let mut reached = anchored.clone();
-    let mut queue: Vec<u32> = (0..n as u32).filter(|&i| anchored[i as usize]).collect();
+    // Everything reachable from an anchored row is anchored. Rows are in cell order, so two
+    // sweeps in row order carry "reached" across most of the fluid over contiguous memory
+    // (downwards from a free surface at the top in the backward sweep, upwards in the forward
+    // one), each row stopping at its first reached neighbour. A row still unreached after the
+    // forward sweep had no reached neighbour when the sweep passed it, so its reached
+    // neighbours, if any, were reached later in that sweep: a graph search from the rows the
+    // forward sweep reached completes the closure exactly.
+    let mut reached = anchored;
+    let any_reached = |reached: &[bool], i: usize| m.row(i).0.iter().any(|&j| reached[j as usize]);
+    for i in (0..n).rev() {
+        if !reached[i] && any_reached(&reached, i) {
+            reached[i] = true;
+        }
+    }
+    let mut queue: Vec<u32> = Vec::new();
+    for i in 0..n {
+        if !reached[i] && any_reached(&reached, i) {
+            reached[i] = true;
+            queue.push(i as u32);
+        }
+    }
     while let Some(i) = queue.pop() {
         for &j in m.row(i as usize).0 {
             if !reached[j as usize] {
@@ -261,5 +279,37 @@ mod tests {
         let mut m = Csr::from_triplets(5, 5, &t);
         assert_eq!(pin_floating_groups(&mut m), 2);
         assert_eq!(m.diagonal(), vec![3.0, 1.0, 2.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn a_group_anchored_through_a_zigzag_path_is_not_pinned() {
+        // The path 2 – 4 – 1 – 3 – 0 anchored at row 2 needs both sweeps and the search; rows
+        // 5–9 are the same path shifted, with nothing anchored (pinned at its first row, 5).
+        let path = |o: usize, anchored: bool| {
+            let mut t = vec![
+                (o, o, 1.0),
+                (o, o + 3, -1.0),
+                (o + 3, o + 3, 2.0),
+                (o + 3, o, -1.0),
+                (o + 3, o + 1, -1.0),
+                (o + 1, o + 1, 2.0),
+                (o + 1, o + 3, -1.0),
+                (o + 1, o + 4, -1.0),
+                (o + 4, o + 4, 2.0),
+                (o + 4, o + 1, -1.0),
+                (o + 4, o + 2, -1.0),
+                (o + 2, o + 2, if anchored { 2.0 } else { 1.0 }),
+                (o + 2, o + 4, -1.0),
+            ];
+            t.sort_by_key(|e| (e.0, e.1));
+            t
+        };
+        let mut t = path(0, true);
+        t.extend(path(5, false));
+        let mut m = Csr::from_triplets(10, 10, &t);
+        assert_eq!(pin_floating_groups(&mut m), 1);
+        let d = m.diagonal();
+        assert_eq!(&d[..5], &[1.0, 2.0, 2.0, 2.0, 2.0]);
+        assert_eq!(&d[5..], &[2.0, 2.0, 1.0, 2.0, 2.0]);
     }
 }
