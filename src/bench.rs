@@ -38,7 +38,7 @@ pub const REFERENCE_TOLERANCE: Real = 1e-12;
 
 /// Default warm-up steps for a case with a body (started in contact by [`bench_case`]): at
 /// the wedge presets' 3.1 m/s entry velocity and Δt = 0.5 ms, 25 steps put the keel about
-/// 8 l0 deep, in the middle of the impact.
+/// 7 l0 deep, in the middle of the impact.
 pub const BODY_WARMUP: usize = 25;
 
 /// Default warm-up steps for a case without a body.
