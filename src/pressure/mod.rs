@@ -166,7 +166,6 @@ pub fn assemble(
             }
         }
     });
-    let mut m = m;
     let pinned = pin_floating_groups(&mut m);
     PressureSystem {
         matrix: m,
