@@ -10,7 +10,7 @@
 //! relative residual.
 
 use super::amg::{Amg, AmgOptions};
-use super::csr::{Csr, axpy, dot, norm};
+use super::csr::{Csr, ROW_CHUNK, axpy, dot, norm};
 use super::precond::{Jacobi, Preconditioner};
 use rayon::prelude::*;
 
@@ -56,8 +56,10 @@ impl PrecondKind {
 ///
 /// A solver may keep the preconditioner it built for one matrix and reuse it for the next ones
 /// of the same size (any fixed symmetric positive definite preconditioner keeps CG valid; it only
-/// costs iterations when the matrix has drifted); [`PressureSolver::invalidate`] makes the next
-/// solve build a new one.
+/// costs iterations when the matrix has drifted); before each reuse the preconditioner is
+/// refreshed for the new matrix where that is cheap ([`Preconditioner::refresh`]: the AMG's
+/// finest level, the Jacobi diagonal). [`PressureSolver::invalidate`] makes the next solve build
+/// a new one.
 pub trait PressureSolver: Send {
     /// Drops the kept preconditioner.
     fn invalidate(&mut self);
@@ -84,6 +86,27 @@ fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
     a.matvec(x, r);
     r.par_iter_mut().zip(b).for_each(|(ri, bi)| *ri = bi - *ri);
     norm(r)
+}
+
+/// x ← x + α p, r ← r − α q in one pass; returns ‖r‖, summed like [`dot`] (per chunk of
+/// [`ROW_CHUNK`] entries in order, then the chunks in order) so that it does not depend on the
+/// number of threads.
+fn update_solution(alpha: f64, p: &[f64], q: &[f64], x: &mut [f64], r: &mut [f64]) -> f64 {
+    let partial: Vec<f64> = x
+        .par_chunks_mut(ROW_CHUNK)
+        .zip(r.par_chunks_mut(ROW_CHUNK))
+        .zip(p.par_chunks(ROW_CHUNK).zip(q.par_chunks(ROW_CHUNK)))
+        .map(|((xs, rs), (ps, qs))| {
+            let mut s = 0.0;
+            for ((xi, ri), (pi, qi)) in xs.iter_mut().zip(rs.iter_mut()).zip(ps.iter().zip(qs)) {
+                *xi += alpha * pi;
+                *ri -= alpha * qi;
+                s += *ri * *ri;
+            }
+            s
+        })
+        .collect();
+    partial.iter().sum::<f64>().sqrt()
 }
 
 /// Preconditioned conjugate gradient.
@@ -131,15 +154,12 @@ impl PressureSolver for Cg {
         let mut rz = dot(&r, &z);
         let mut it = 0;
         while rn / bnorm > tol && it < max_iter {
-            a.matvec(&p, &mut q);
-            let pq = dot(&p, &q);
+            let pq = a.matvec_dot(&p, &mut q);
             if pq <= 0.0 || !pq.is_finite() {
                 break;
             }
             let alpha = rz / pq;
-            axpy(alpha, &p, x);
-            axpy(-alpha, &q, &mut r);
-            rn = norm(&r);
+            rn = update_solution(alpha, &p, &q, x, &mut r);
             it += 1;
             if rn / bnorm <= tol {
                 break;
@@ -148,9 +168,13 @@ impl PressureSolver for Cg {
             let rz_new = dot(&r, &z);
             let beta = rz_new / rz;
             rz = rz_new;
-            p.par_iter_mut()
-                .zip(&z)
-                .for_each(|(pi, zi)| *pi = zi + beta * *pi);
+            p.par_chunks_mut(ROW_CHUNK)
+                .zip(z.par_chunks(ROW_CHUNK))
+                .for_each(|(ps, zs)| {
+                    for (pi, zi) in ps.iter_mut().zip(zs) {
+                        *pi = zi + beta * *pi;
+                    }
+                });
         }
         // Report the true residual, not the recurrence's.
         let res = residual(a, b, x, &mut r) / bnorm;
@@ -180,14 +204,16 @@ impl BiCgStab {
     }
 }
 
-/// The kept preconditioner if it fits `a`, else a new one (which is then kept).
+/// The kept preconditioner if it fits `a` (refreshed for `a`, see
+/// [`Preconditioner::refresh`]), else a new one (which is then kept).
 fn preconditioner<'a>(
     kept: &'a mut Option<(usize, Box<dyn Preconditioner>)>,
     kind: PrecondKind,
     a: &Csr,
 ) -> &'a dyn Preconditioner {
-    if kept.as_ref().is_none_or(|(n, _)| *n != a.nrows) {
-        *kept = Some((a.nrows, kind.build(a)));
+    match kept {
+        Some((n, m)) if *n == a.nrows => m.refresh(a),
+        _ => *kept = Some((a.nrows, kind.build(a))),
     }
     kept.as_ref().unwrap().1.as_ref()
 }
