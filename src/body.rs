@@ -247,6 +247,34 @@ impl RigidBody {
         self.outline.iter().map(|p| self.to_world(*p)).collect()
     }
 
+    /// Wagner's wetting speed ċ = (π/2)·V/tan β of the flatter of the two sides meeting at the
+    /// keel, V the keel's downward speed and β that side's angle above the horizontal in the
+    /// world frame; zero while the keel is more than `reach` above `surface` or rising. This is
+    /// the speed at which the spray root runs along the body, twice it the jet's: the fastest
+    /// thing in a wedge entry, which the time step must follow (see `Simulation::next_dt`).
+    pub fn wetting_speed(&self, surface: Real, reach: Real) -> Real {
+        let keel = self.keel_world();
+        let v = -self.velocity_at(self.keel).y;
+        if keel.y > surface + reach || v <= 0.0 {
+            return 0.0;
+        }
+        let n = self.outline.len();
+        let k = self
+            .outline
+            .iter()
+            .position(|q| (*q - self.keel).norm2() == 0.0)
+            .unwrap_or(0);
+        let tan_min = [self.outline[(k + 1) % n], self.outline[(k + n - 1) % n]]
+            .iter()
+            .map(|q| {
+                let d = (*q - self.keel).rotated(self.theta);
+                (d.y / d.x.abs().max(Real::MIN_POSITIVE)).max(0.0)
+            })
+            .fold(Real::MAX, Real::min);
+        // A side at or below the horizontal would slam flat: bound the speed at a 1° side.
+        std::f64::consts::FRAC_PI_2 * v / tan_min.max(1.0f64.to_radians().tan())
+    }
+
     /// The keel in world coordinates.
     pub fn keel_world(&self) -> Vector {
         self.to_world(self.keel)

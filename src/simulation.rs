@@ -344,7 +344,11 @@ impl Simulation {
 
     /// The length of the next step: the case's fixed dt, or for `dt = "auto"`
     /// min(dt_max, courant · l0 / u_max) with u_max the largest speed of interior fluid particles
-    /// (see [`Simulation::interior`]) and of body particles, shortened to land on the end time.
+    /// (see [`Simulation::interior`]), of body particles and, for a body whose keel is in the
+    /// water, of its spray root (Wagner's wetting speed, [`crate::body::RigidBody::wetting_speed`]),
+    /// shortened to land on the end time. The spray root matters most: measured on the wedge, the
+    /// impact pressure goes wrong when it crosses more than about 0.4 l0 per step (see
+    /// docs/validation.md).
     /// It depends only on the state, so a resumed run chooses the same steps.
     pub fn next_dt(&self) -> Real {
         let tm = &self.case.time;
@@ -361,6 +365,13 @@ impl Simulation {
             .map(|i| p.vel[i].norm())
             .fold(0.0, Real::max);
         let l0 = self.case.particles.l0;
+        let (surface, reach) = (self.case.surface_level(), self.stepper.reference.re);
+        let umax = self
+            .bodies
+            .list
+            .iter()
+            .map(|b| b.wetting_speed(surface, reach))
+            .fold(umax, Real::max);
         let dt = if umax > 0.0 {
             (tm.courant * l0 / umax).min(tm.dt_max)
         } else {

@@ -68,10 +68,7 @@ fn free_fall_reaches_the_ideal_entry_velocity() {
 /// c = (π/2) V t / tan β.
 #[test]
 fn constant_velocity_entry_against_wagner_theory() {
-    // With the surface detector's body-contact rule (off by default, see src/surface.rs).
-    let case = wedge("wedge-constant-velocity", 0.01, |c| {
-        c.surface.contact_distance = 1.5
-    });
+    let case = wedge("wedge-constant-velocity", 0.01, |_| {});
     let (rho, v, beta) = (case.physics.density, 3.13f64, 30f64.to_radians());
     let (sim, rows) = run_after_entry(case, 0.025);
     let te = sim.t_entry.unwrap();
@@ -112,14 +109,15 @@ fn constant_velocity_entry_against_wagner_theory() {
     assert!(c > c_karman && c < 1.2 * c_wagner, "wetted half-width {c}");
 }
 
-/// Tilts at coarse resolution (l0 = 0.01 m) from contact, 20 ms after entry, with the surface
-/// detector's body-contact distance `contact` (l0; 0: off):
-/// (peak S1, S1 wetting time, R1 wetting time, wetted left, wetted right, v at 20 ms).
-fn tilt_runs(names: &[&str], contact: f64) -> Vec<(f64, f64, f64, f64, f64, f64)> {
+/// The three tilt presets at coarse resolution (l0 = 0.01 m) from contact, 20 ms after entry:
+/// (peak S1, S1 wetting time, R1 wetting time, wetted left, wetted right, v at 20 ms), and for
+/// the symmetric wedge the momentum-theory velocities at 20 ms (Wagner, von Kármán).
+type TiltRun = (f64, f64, f64, f64, f64, f64);
+fn tilt_runs() -> (Vec<TiltRun>, (f64, f64)) {
+    let mut theory = (0.0, 0.0);
     let mut out = Vec::new();
-    for &name in names {
+    for name in ["wedge-tilt0", "wedge-tilt10", "wedge-tilt20"] {
         let case = wedge(name, 0.01, |c| {
-            c.surface.contact_distance = contact;
             let b = c.body.as_mut().unwrap();
             b.start = "contact".into();
         });
@@ -158,7 +156,7 @@ fn tilt_runs(names: &[&str], contact: f64) -> Vec<(f64, f64, f64, f64, f64, f64)
             }
         }
         println!(
-            "{name} (contact {contact} l0): peak S1 {:.0} Pa, R1 {:.0} Pa; S1 wets at {:.1} ms, R1 at {:.1} ms; wetted left {:.3} m, right {:.3} m; v at 20 ms {:.3} m/s",
+            "{name}: peak S1 {:.0} Pa, R1 {:.0} Pa; S1 wets at {:.1} ms, R1 at {:.1} ms; wetted left {:.3} m, right {:.3} m; v at 20 ms {:.3} m/s",
             peak(ks1),
             peak(kr1),
             1e3 * first(ks1),
@@ -168,18 +166,40 @@ fn tilt_runs(names: &[&str], contact: f64) -> Vec<(f64, f64, f64, f64, f64, f64)
             v20
         );
         out.push((peak(ks1), first(ks1), first(kr1), left, right, v20));
+        if name == "wedge-tilt0" {
+            // Free fall with added mass m_a = ½ρπc² (reference README): d((M + m_a)V)/dt = Mg
+            // before the chines wet, so V = (V₀ + g t)/(1 + ρπc²/(2M)), with Wagner's c = kζ
+            // (k = π/(2 tan β)) or von Kármán's c = ζ/tan β, ζ the keel's penetration.
+            let case = &sim.case;
+            let (rho, g) = (case.physics.density, case.physics.gravity);
+            let spec = case.body.as_ref().unwrap();
+            let (m, tb) = (spec.mass, spec.deadrise.to_radians().tan());
+            let zeta = case.surface_level() - keel.y;
+            let t = sim.t - te;
+            let v0 = sim.v_entry.unwrap();
+            let v = |c: f64| (v0 + g * t) / (1.0 + rho * std::f64::consts::PI * c * c / (2.0 * m));
+            let half = 0.5 * spec.breadth;
+            theory = (
+                v((std::f64::consts::FRAC_PI_2 / tb * zeta).min(half)),
+                v((zeta / tb).min(half)),
+            );
+            println!(
+                "{name}: momentum theory at {:.1} ms (penetration {zeta:.4} m): Wagner {:.3} m/s, von Karman {:.3} m/s; measured {v20:.3} m/s",
+                1e3 * t,
+                theory.0,
+                theory.1
+            );
+        }
     }
-    out
+    (out, theory)
 }
 
-const TILTS: [&str; 3] = ["wedge-tilt0", "wedge-tilt10", "wedge-tilt20"];
-
-/// The paper's findings for the tilts: peak pressure on the left side rises with tilt, and the
-/// left side wets first and more. Run with the body-contact rule off: with it on, the 20° wedge
-/// is stopped by the Courant check at 14.5 ms at this resolution (see docs/validation.md).
+/// The paper's findings for the tilts: the peak pressure on the left side rises with tilt, the
+/// left side wets first and more, and the wedge decelerates faster with tilt; the symmetric
+/// wedge's velocity lies between the momentum theories of Wagner and von Kármán.
 #[test]
-fn tilt_raises_left_pressure_and_wets_left_first() {
-    let out = tilt_runs(&TILTS, 0.0);
+fn tilts_reproduce_the_papers_findings() {
+    let (out, (v_wagner, v_karman)) = tilt_runs();
     // Peak pressure at S1 rises with tilt.
     assert!(
         out[0].0 < out[1].0 && out[1].0 < out[2].0,
@@ -196,35 +216,18 @@ fn tilt_raises_left_pressure_and_wets_left_first() {
         );
         assert!(o.3 > o.4, "wetted left {} m, right {} m", o.3, o.4);
     }
-}
-
-/// The paper's third finding, for the first two tilts, with the body-contact rule on (the
-/// default): the 10° wedge decelerates faster than the symmetric one.
-#[test]
-fn tilt10_decelerates_faster_than_the_symmetric_wedge() {
-    let out = tilt_runs(&TILTS[..2], 1.5);
-    assert!(
-        out[0].5 > out[1].5,
-        "v at 20 ms: 0° {}, 10° {}",
-        out[0].5,
-        out[1].5
-    );
-}
-
-/// The paper's third finding for all three tilts. This check FAILS at present and is not run by
-/// default: with the body-contact rule on, the 20° wedge at l0 = 0.01 m is stopped by the
-/// Courant check at 14.5 ms after entry (a bulk particle at 21 m/s, after particles near the
-/// nearly flat 10° side were thrown at 100–240 m/s); with it off, the force is too low and the
-/// 10° wedge keeps more speed than the symmetric one (2.857, 2.969, 2.827 m/s). Run it with
-/// `cargo test --release -- --ignored` to check a fix.
-#[test]
-#[ignore = "fails: the 20 deg wedge is stopped by the Courant check at l0 = 0.01 m (see docs/validation.md)"]
-fn tilt_decelerates_faster() {
-    let out = tilt_runs(&TILTS, 1.5);
+    // The wedge decelerates faster with tilt.
     assert!(
         out[0].5 > out[1].5 && out[1].5 > out[2].5,
         "v at 20 ms {:?}",
         out.iter().map(|o| o.5).collect::<Vec<_>>()
+    );
+    // The symmetric wedge slows between the momentum theories of Wagner (pile-up, the larger
+    // added mass) and von Kármán.
+    assert!(
+        out[0].5 > v_wagner && out[0].5 < v_karman,
+        "v at 20 ms {} vs Wagner {v_wagner}, von Karman {v_karman}",
+        out[0].5
     );
 }
 
