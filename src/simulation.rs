@@ -346,9 +346,9 @@ impl Simulation {
     /// min(dt_max, courant · l0 / u_max) with u_max the largest speed of interior fluid particles
     /// (see [`Simulation::interior`]), of body particles and, for a body whose keel is in the
     /// water, of its spray root (Wagner's wetting speed, [`crate::body::RigidBody::wetting_speed`]),
-    /// shortened to land on the end time. The spray root matters most: measured on the wedge, the
-    /// impact pressure goes wrong when it crosses more than about 0.4 l0 per step (see
-    /// docs/validation.md).
+    /// shortened to land on the end time in steps of at least about half that length. The spray
+    /// root matters most: measured on the wedge, the impact pressure goes wrong when it crosses
+    /// more than about 0.4 l0 per step (see docs/validation.md).
     /// It depends only on the state, so a resumed run chooses the same steps.
     pub fn next_dt(&self) -> Real {
         let tm = &self.case.time;
@@ -377,7 +377,19 @@ impl Simulation {
         } else {
             tm.dt_max
         };
-        dt.min((tm.end - self.t).max(1e-6 * tm.dt_max))
+        // Land on the end time without a sliver of a step: the pressure of a projection step
+        // scales with 1/dt where the velocity field is not yet compatible with a moving wall
+        // (measured: a final step of 1.6e-7 s gave 5 GPa on the 20° wedge), so what remains of
+        // the run below two steps is split into two equal halves.
+        let rest = tm.end - self.t;
+        let dt = if rest <= dt {
+            rest
+        } else if rest < 2.0 * dt {
+            0.5 * rest
+        } else {
+            dt
+        };
+        dt.max(1e-6 * tm.dt_max)
     }
 
     /// Whether particle `i` is interior fluid for the Courant check: full support (number density

@@ -276,7 +276,7 @@ fn resumed_run_matches_uninterrupted_run() {
 }
 
 /// `dt = "auto"`: the step follows the Courant target, never exceeds `dt_max`, is recorded per
-/// step in the series, and the run lands on its end time.
+/// step in the series, and the run lands on its end time without a sliver of a last step.
 #[test]
 fn adaptive_time_step_follows_the_courant_target() {
     let mut case = preset(
@@ -314,6 +314,13 @@ fn adaptive_time_step_follows_the_courant_target() {
     assert!(hi <= 0.001 + 1e-15, "dt above dt_max: {hi}");
     assert!(lo < 0.5 * hi, "the step never adapted ({lo}..{hi})");
     assert!((sim.t - 0.15).abs() < 1e-12, "run ended at {}", sim.t);
+    // No sliver of a step at the end: the last steps are at least about half the one before.
+    let n = dts.len();
+    assert!(
+        dts[n - 1].0 > 0.4 * dts[n - 3].0 && dts[n - 2].0 > 0.4 * dts[n - 3].0,
+        "final steps {:?}",
+        &dts[n - 3..]
+    );
     // The target (0.2) holds for interior particles; even the fastest particle anywhere,
     // surge front included, moves less than l0 per step.
     for (dt, v) in &dts {
