@@ -77,6 +77,18 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
         "pressure.solver",
     ),
     ("wedge-tilt0", "mass = 241.0", "mass = 0.0", "body.mass"),
+    (
+        "wedge-tilt0",
+        "contact_distance = 1.5 ",
+        "contact_distance = 3.0 ",
+        "surface.contact_distance",
+    ),
+    (
+        "wedge-tilt0",
+        "drop_height = 0.5 ",
+        "drop_height = -2.0 ",
+        "body.drop_height",
+    ),
     ("wedge-tilt0", "x = 1.5 ", "x = 2.9 ", "body.x"),
     (
         "wedge-tilt0",
