@@ -109,7 +109,8 @@ enum Command {
         /// CSV to overlay: header row, first column time (s), second the value in plotted units.
         #[arg(long)]
         reference: Option<PathBuf>,
-        /// Overlay Wagner and generalized-Wagner forces F = C rho V^3 t (with --column force_y).
+        /// Overlay theory: Wagner and generalized-Wagner forces (with --column force_y), or the
+        /// free-fall momentum theories of Wagner and von Karman (with the body velocity).
         #[arg(long)]
         theory: bool,
         /// Show only the first WINDOW seconds (after entry when known).

@@ -1621,6 +1621,8 @@ pub struct Run {
     pub case: String,
     /// Entry time of the body (s), from `summary.json`.
     pub t_entry: Option<f64>,
+    /// Entry velocity of the body (m/s), from `summary.json`.
+    pub v_entry: Option<f64>,
     /// `series.csv`.
     pub series: Table,
 }
@@ -1642,6 +1644,7 @@ impl Run {
                 .file_name()
                 .map_or("run".into(), |n| n.to_string_lossy().into_owned()),
             t_entry: None,
+            v_entry: None,
             series,
         };
         let summary = dir.join("summary.json");
@@ -1654,6 +1657,7 @@ impl Run {
                 run.case = c.to_string();
             }
             run.t_entry = v.get("t_entry").and_then(|t| t.as_f64());
+            run.v_entry = v.get("v_entry").and_then(|t| t.as_f64());
         }
         Ok(run)
     }
@@ -2129,7 +2133,8 @@ pub struct CompareOptions {
     pub column: Option<String>,
     /// A CSV to overlay: first column time, second the value, in the plotted units.
     pub reference: Option<PathBuf>,
-    /// Overlay Wagner and generalized Wagner F = C ρ V³ t (only for `force_y`).
+    /// Overlay theory: for `force_y`, Wagner and generalized Wagner F = C ρ V³ t; for the body
+    /// velocity, the free-fall momentum theories of Wagner and von Kármán for the first run.
     pub theory: bool,
     /// Show only the first `window` seconds (after entry when every run has one).
     pub window: Option<f64>,
@@ -2179,9 +2184,9 @@ pub fn compare_chart(dirs: &[PathBuf], opts: &CompareOptions) -> Result<Chart, S
         None if runs.iter().all(Run::has_body) => ("body_vy".to_string(), -1.0),
         None => ("max_speed".to_string(), 1.0),
     };
-    if opts.theory && column != "force_y" {
+    if opts.theory && column != "force_y" && column != "body_vy" {
         return Err(format!(
-            "--theory draws Wagner forces and needs --column force_y (not {column})"
+            "--theory draws Wagner forces or free-fall velocities and needs --column force_y or the body velocity (not {column})"
         ));
     }
     let from_entry = runs.iter().all(|r| r.t_entry.is_some());
@@ -2216,7 +2221,11 @@ pub fn compare_chart(dirs: &[PathBuf], opts: &CompareOptions) -> Result<Chart, S
     if let Some(path) = &opts.reference {
         chart.lines.push(reference_line(path)?);
     }
-    if opts.theory {
+    if opts.theory && column == "body_vy" {
+        chart
+            .lines
+            .extend(free_fall_theory(&runs[0], opts.window, -sign)?);
+    } else if opts.theory {
         let t_max = chart
             .lines
             .iter()
@@ -2247,6 +2256,69 @@ pub fn compare_chart(dirs: &[PathBuf], opts: &CompareOptions) -> Result<Chart, S
         chart.x_range = Some((start.min(w), w.max(start)));
     }
     Ok(chart)
+}
+
+/// Free-fall water entry by momentum theory (the reference formulas): before the chines wet,
+/// d((M + m_a)V)/dt = M g with the added mass m_a = ½ρπc², so
+/// V = (V₀ + g t)/(1 + ρπc²/(2M)), t after entry, V₀ the entry velocity, c the wetted
+/// half-width from the keel's penetration ζ: Wagner c = ζ π/(2 tan β), von Kármán
+/// c = ζ/tan β, each drawn until c reaches half the breadth (the chines wet). The penetration is the run's own `keel_y`
+/// below the calm surface, so the lines are the theory for the motion the run computed; the
+/// wedge is taken as symmetric (its dead-rise β, not the tilted sides). `sign` = 1 draws the
+/// downward speed V, −1 the velocity body_vy = −V.
+fn free_fall_theory(run: &Run, window: Option<f64>, sign: f64) -> Result<Vec<Line>, String> {
+    let need = |what: &str| {
+        format!(
+            "--theory for the body velocity needs {what} in {}",
+            run.dir.display()
+        )
+    };
+    let case = crate::case::Case::load(&run.dir.join("case.toml").to_string_lossy())
+        .map_err(|e| format!("{} ({e})", need("a readable case.toml")))?;
+    let body = case
+        .body
+        .as_ref()
+        .ok_or_else(|| need("a [body] in case.toml"))?;
+    let (te, v0) = match (run.t_entry, run.v_entry) {
+        (Some(t), Some(v)) => (t, v),
+        _ => return Err(need("t_entry and v_entry in summary.json")),
+    };
+    let keel = run
+        .series
+        .column("keel_y")
+        .ok_or_else(|| need("a keel_y column in series.csv"))?;
+    let (rho, g, m) = (case.physics.density, case.physics.gravity, body.mass);
+    let (tan_b, half, surface) = (
+        body.deadrise.to_radians().tan(),
+        0.5 * body.breadth,
+        case.surface_level(),
+    );
+    let end = window.unwrap_or(f64::MAX);
+    let mut lines = Vec::new();
+    for (name, k, color) in [
+        ("Wagner", std::f64::consts::FRAC_PI_2 / tan_b, BLACK),
+        ("von Karman", 1.0 / tan_b, MARKER),
+    ] {
+        let points = run
+            .t()
+            .iter()
+            .zip(keel)
+            .filter(|(t, _)| **t >= te && **t - te <= end)
+            .map(|(t, y)| (t - te, k * (surface - y).max(0.0)))
+            .take_while(|&(_, c)| c <= half)
+            .map(|(t, c)| {
+                let v = (v0 + g * t) / (1.0 + rho * std::f64::consts::PI * c * c / (2.0 * m));
+                (t, sign * v)
+            })
+            .collect();
+        lines.push(Line {
+            label: format!("{name} momentum theory (to chine wetting)"),
+            points,
+            color,
+            style: LineStyle::Dashed,
+        });
+    }
+    Ok(lines)
 }
 
 /// The reference CSV as a black line labelled with its file stem.

@@ -838,6 +838,43 @@ fn plot_run_without_series_names_the_missing_file() {
 }
 
 #[test]
+fn compare_draws_free_fall_momentum_theory() {
+    let root = temp_dir("compare-theory");
+    let a = root.join("a");
+    fs::create_dir_all(&a).unwrap();
+    write_run(&a, "wedge-a", Some((10.0, 1.0e5)));
+    // The run's case: the symmetric wedge preset (β = 30°, M = 241 kg/m, water 1 m deep).
+    let preset = mps::case::PRESETS
+        .iter()
+        .find(|p| p.name == "wedge-tilt0")
+        .unwrap();
+    fs::write(a.join("case.toml"), preset.toml).unwrap();
+    let opts = CompareOptions {
+        out: root.join("v.png"),
+        theory: true,
+        ..Default::default()
+    };
+    let chart = plot::compare_chart(std::slice::from_ref(&a), &opts).unwrap();
+    let labels: Vec<&str> = chart.lines.iter().map(|l| l.label.as_str()).collect();
+    assert!(labels[1].starts_with("Wagner") && labels[2].starts_with("von Karman"));
+    // The keel stays 0.02 m below the calm surface (y = 1 m) in this series: Wagner's
+    // c = 0.02 π/(2 tan 30°) = 0.05441 m, von Kármán's 0.02/tan 30° = 0.03464 m; at time t after
+    // entry V = (3.1 + 9.8 t)/(1 + ρπc²/(2M)).
+    for (line, c) in [(&chart.lines[1], 0.054414), (&chart.lines[2], 0.034641)] {
+        let (t, v) = *line.points.last().unwrap();
+        let want = (3.1 + 9.8 * t) / (1.0 + 1000.0 * std::f64::consts::PI * c * c / 482.0);
+        assert!(
+            (v - want).abs() < 1e-4,
+            "{}: {v} vs {want} at {t}",
+            line.label
+        );
+    }
+    assert!(chart.lines[1].points[3].1 < chart.lines[2].points[3].1);
+    plot::compare(std::slice::from_ref(&a), &opts).unwrap();
+    assert_eq!(read_png(&root.join("v.png")).width, plot::CHART_WIDTH);
+}
+
+#[test]
 fn compare_overlays_runs_reference_and_theory() {
     let root = temp_dir("compare");
     let (a, b) = (root.join("a"), root.join("b"));
@@ -898,11 +935,21 @@ fn compare_overlays_runs_reference_and_theory() {
     plot::compare(&dirs, &opts).unwrap();
     assert_eq!(read_png(&root.join("v.png")).width, plot::CHART_WIDTH);
 
-    // Errors: theory on another column, a missing column, a missing run.
+    // Errors: theory for the velocity without a readable case with a body, theory on another
+    // column, a missing column, a missing run.
     let bad = |o: CompareOptions, d: &[PathBuf]| plot::compare_chart(d, &o).unwrap_err();
     let e = bad(
         CompareOptions {
             theory: true,
+            ..Default::default()
+        },
+        &dirs,
+    );
+    assert!(e.contains("case.toml"), "{e}");
+    let e = bad(
+        CompareOptions {
+            theory: true,
+            column: Some("max_speed".into()),
             ..Default::default()
         },
         &dirs,
