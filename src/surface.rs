@@ -15,20 +15,21 @@
 //! the fluid is squeezed against the body — F is large. Without this filter those wall particles
 //! got P = 0 exactly where the impact pressure peaks, and fluid piled up against them.
 //!
-//! Body contact (optional, `surface.contact_distance`, off by default): a fluid particle that
-//! passes the density pre-filter and has a wall particle of a rigid body within
-//! `contact_distance`·l0 (1.5 recommended) is never a surface particle, whatever its F. The fluid pressed against an entering body is squeezed into an
-//! irregular layer whose neighbourhoods are lopsided (close wall particles weigh up to twice a
-//! lattice neighbour), so the asymmetry test flags most of it as free surface: measured on the
-//! constant-velocity wedge at l0 = 0.005 m, 70–90 % of the fluid within 1.5 l0 of the wedge at
-//! 10 ms after entry, with P = 0 where the body must push the fluid. The body then drives only
-//! that layer, not the potential flow below it, and the impact force comes out at a quarter of
-//! Wagner's. 1.5 l0 reaches the first row of fluid against the wall layer (l0 away, and up to
-//! half a spacing more when the layer is disordered) but not the second row (2 l0). The
-//! measured dependence of the force coefficient on this radius is in docs/validation.md. With
-//! the rule the constant-velocity force comes close to generalized Wagner, but in longer and
-//! more violent runs (the full drop at the paper's resolution, the 20° tilt) bulk particles are
-//! kicked past the Courant limit some 15 ms after entry, so it is not yet the default.
+//! Body contact (`surface.contact_distance`, off unless a case sets it; the wedge presets use
+//! 1.5): a fluid particle that passes the density pre-filter and has a wall particle of a rigid
+//! body within `contact_distance`·l0 is never a surface particle, whatever its F. The fluid
+//! pressed against an entering body is squeezed into an irregular layer whose neighbourhoods
+//! are lopsided (close wall particles weigh up to twice a lattice neighbour), so the asymmetry
+//! test flags most of it as free surface: measured on the constant-velocity wedge at
+//! l0 = 0.005 m, 70–90 % of the fluid within 1.5 l0 of the wedge at 10 ms after entry, with
+//! P = 0 where the body must push the fluid. The body then drives only that layer, not the
+//! potential flow below it, and the impact force comes out at a quarter of Wagner's. 1.5 l0
+//! reaches the first row of fluid against the wall layer (l0 away, and up to half a spacing
+//! more when the layer is disordered) but not the second row (2 l0). The measured dependence of
+//! the force coefficient on this radius is in docs/validation.md. The rule needs a time step
+//! that follows the spray root (`dt = "auto"`, see `Simulation::next_dt`): at a fixed step
+//! through which the spray root runs more than about 0.4 l0, particles at the spray root are
+//! kicked; this is why it is not on by default.
 //! Tank walls are left to the asymmetry test: the validated still-water and dam-break results
 //! were obtained that way, and no tank wall enters the fluid at speed.
 
