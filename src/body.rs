@@ -210,17 +210,27 @@ pub fn inside(poly: &[Vector], p: Vector) -> bool {
     c
 }
 
+/// The point of the polygon's boundary nearest to `p`, and the index k of its side
+/// (from corner k to corner k + 1).
+pub fn nearest_on_outline(poly: &[Vector], p: Vector) -> (Vector, usize) {
+    let n = poly.len();
+    let mut best = (p, 0, Real::MAX);
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        let t = b - a;
+        let s = ((p - a).dot(t) / t.norm2()).clamp(0.0, 1.0);
+        let foot = a + s * t;
+        let d2 = (p - foot).norm2();
+        if d2 < best.2 {
+            best = (foot, k, d2);
+        }
+    }
+    (best.0, best.1)
+}
+
 /// Distance from `p` to the polygon's boundary.
 pub fn distance_to_outline(poly: &[Vector], p: Vector) -> Real {
-    let n = poly.len();
-    (0..n)
-        .map(|k| {
-            let (a, b) = (poly[k], poly[(k + 1) % n]);
-            let t = b - a;
-            let s = ((p - a).dot(t) / t.norm2()).clamp(0.0, 1.0);
-            (p - (a + s * t)).norm()
-        })
-        .fold(Real::MAX, Real::min)
+    (p - nearest_on_outline(poly, p).0).norm()
 }
 
 impl RigidBody {
@@ -584,20 +594,9 @@ pub fn keep_outside_bodies(bodies: &[RigidBody], p: &mut Particles, gap: Real) -
             {
                 continue;
             }
-            let (mut best, mut foot, mut normal) = (Real::MAX, x, Vector::ZERO);
-            for k in 0..n {
-                let (a, c) = (poly[k], poly[(k + 1) % n]);
-                let t = c - a;
-                let s = ((x - a).dot(t) / t.norm2()).clamp(0.0, 1.0);
-                let f = a + s * t;
-                let d = (x - f).norm();
-                if d < best {
-                    best = d;
-                    foot = f;
-                    let out = Vector::new(t.y, -t.x);
-                    normal = (signed.signum() / t.norm()) * out;
-                }
-            }
+            let (foot, k) = nearest_on_outline(&poly, x);
+            let t = poly[(k + 1) % n] - poly[k];
+            let normal = (signed.signum() / t.norm()) * Vector::new(t.y, -t.x);
             p.pos[i] = foot + gap * normal;
             let rel = p.vel[i] - b.velocity_at(b.to_local(p.pos[i]));
             let vn = rel.dot(normal);

@@ -69,25 +69,25 @@ pub fn density_asymmetry_divergence(
     phi: &[Vector],
 ) -> (Vec<Real>, Vec<Vector>, Vec<Real>) {
     let c = r.grad_coef();
-    let all = per_particle(phi.len(), |i| {
-        let (mut n, mut f, mut s) = (0.0, Vector::ZERO, 0.0);
-        for k in nb.range(i) {
-            let (d, w) = (nb.dr[k], nb.w[k]);
-            let d2 = d.norm2();
-            n += w;
-            f -= (w / d2.sqrt()) * d;
-            s += (phi[nb.j[k] as usize] - phi[i]).dot(d) / d2 * w;
-        }
-        (n, c * f, c * s)
-    });
-    let mut n = Vec::with_capacity(all.len());
-    let mut f = Vec::with_capacity(all.len());
-    let mut div = Vec::with_capacity(all.len());
-    for (a, b, d) in all {
-        n.push(a);
-        f.push(b);
-        div.push(d);
-    }
+    let len = phi.len();
+    let (mut n, mut f, mut div) = (vec![0.0; len], vec![Vector::ZERO; len], vec![0.0; len]);
+    (&mut n, &mut f, &mut div)
+        .into_par_iter()
+        .with_min_len(CHUNK)
+        .enumerate()
+        .for_each(|(i, (ni, fi, di))| {
+            let (mut sn, mut sf, mut sd) = (0.0, Vector::ZERO, 0.0);
+            for k in nb.range(i) {
+                let (d, w) = (nb.dr[k], nb.w[k]);
+                let d2 = d.norm2();
+                sn += w;
+                sf -= (w / d2.sqrt()) * d;
+                sd += (phi[nb.j[k] as usize] - phi[i]).dot(d) / d2 * w;
+            }
+            *ni = sn;
+            *fi = c * sf;
+            *di = c * sd;
+        });
     (n, f, div)
 }
 

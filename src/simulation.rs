@@ -60,6 +60,19 @@ pub struct RunOptions {
     pub force: bool,
 }
 
+/// The `series.csv` columns every run has, in order.
+pub const BASE_COLUMNS: [&str; 9] = [
+    "t",
+    "dt",
+    "n_fluid",
+    "ppe_iterations",
+    "ppe_residual",
+    "max_speed",
+    "kinetic_energy",
+    "n_surface",
+    "n_escaped",
+];
+
 /// The `series.csv` columns of a body, in order, before one `p_<sensor>` column per sensor.
 pub const BODY_COLUMNS: [&str; 10] = [
     "body_x",
@@ -405,32 +418,13 @@ impl Simulation {
         // well: the jet sheet running up an entering wedge is never flagged free surface, and it
         // is legitimately fast (Wagner: twice the wetting speed, 2ċ = πV/tan β, 27 m/s on a 20°
         // side at 3.13 m/s).
-        let contact2 = self.stepper.detector.contact_distance.powi(2);
-        !nb.range(i).any(|k| {
-            let j = nb.j[k] as usize;
-            p.surface[j]
-                || (p.kind[j] == Kind::Wall
-                    && p.body[j] != crate::particles::NO_BODY
-                    && nb.dr[k].norm2() < contact2)
-        })
+        !nb.j[nb.range(i)].iter().any(|&j| p.surface[j as usize])
+            && !self.stepper.detector.touches_body(i, &p.kind, &p.body, nb)
     }
 
     /// Names of the `series.csv` columns.
     pub fn columns(&self) -> Vec<String> {
-        let mut c: Vec<String> = [
-            "t",
-            "dt",
-            "n_fluid",
-            "ppe_iterations",
-            "ppe_residual",
-            "max_speed",
-            "kinetic_energy",
-            "n_surface",
-            "n_escaped",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+        let mut c: Vec<String> = BASE_COLUMNS.iter().map(|s| s.to_string()).collect();
         if self.case.output.front {
             c.push("front_x".into());
         }

@@ -65,14 +65,6 @@ impl SurfaceDetector {
     ) -> Vec<bool> {
         let alpha = self.alpha * r.f0;
         let nmin = self.density_threshold * r.n0;
-        let contact2 = self.contact_distance * self.contact_distance;
-        let touches_body = |i: usize| {
-            contact2 > 0.0
-                && nb.range(i).any(|k| {
-                    let j = nb.j[k] as usize;
-                    kind[j] == Kind::Wall && body[j] != NO_BODY && nb.dr[k].norm2() < contact2
-                })
-        };
         (0..kind.len())
             .into_par_iter()
             .with_min_len(1024)
@@ -81,8 +73,19 @@ impl SurfaceDetector {
                     && (n[i] < nmin
                         || ((kind[i] == Kind::Fluid || n[i] < r.n0)
                             && f[i].norm() > alpha
-                            && !(kind[i] == Kind::Fluid && touches_body(i))))
+                            && !(kind[i] == Kind::Fluid && self.touches_body(i, kind, body, nb))))
             })
             .collect()
+    }
+
+    /// The body-contact test: whether particle `i` has a wall particle of a rigid body closer
+    /// than `contact_distance` (never, when that is zero).
+    pub fn touches_body(&self, i: usize, kind: &[Kind], body: &[u32], nb: &Neighbors) -> bool {
+        let contact2 = self.contact_distance * self.contact_distance;
+        contact2 > 0.0
+            && nb.range(i).any(|k| {
+                let j = nb.j[k] as usize;
+                kind[j] == Kind::Wall && body[j] != NO_BODY && nb.dr[k].norm2() < contact2
+            })
     }
 }

@@ -385,17 +385,7 @@ fn body_columns() -> Vec<&'static str> {
 
 /// Writes series.csv: the base columns, and for a body the body columns with `decel` and `k`.
 fn write_series(dir: &Path, body: Option<(f64, f64)>) {
-    let mut cols = vec![
-        "t",
-        "dt",
-        "n_fluid",
-        "ppe_iterations",
-        "ppe_residual",
-        "max_speed",
-        "kinetic_energy",
-        "n_surface",
-        "n_escaped",
-    ];
+    let mut cols = mps::simulation::BASE_COLUMNS.to_vec();
     if body.is_some() {
         cols.extend(body_columns());
     }

@@ -1964,24 +1964,28 @@ mod tests {
         });
     }
 
+    /// CPU ticks of all processes since boot, (total, idle), from the first eight fields of
+    /// `/proc/stat` (idle and iowait count as idle).
+    fn system_ticks() -> (u64, u64) {
+        let s = std::fs::read_to_string("/proc/stat").unwrap_or_default();
+        let f: Vec<u64> = s
+            .lines()
+            .next()
+            .unwrap_or("")
+            .split_whitespace()
+            .skip(1)
+            .take(8)
+            .filter_map(|x| x.parse().ok())
+            .collect();
+        let idle = f.get(3).copied().unwrap_or(0) + f.get(4).copied().unwrap_or(0);
+        (f.iter().sum(), idle)
+    }
+
     /// Busy fraction of all CPUs over `ms` milliseconds, from `/proc/stat`.
     fn cpu_busy(ms: u64) -> f64 {
-        let sample = || -> (u64, u64) {
-            let s = std::fs::read_to_string("/proc/stat").unwrap_or_default();
-            let f: Vec<u64> = s
-                .lines()
-                .next()
-                .unwrap_or("")
-                .split_whitespace()
-                .skip(1)
-                .filter_map(|x| x.parse().ok())
-                .collect();
-            let idle = f.get(3).copied().unwrap_or(0) + f.get(4).copied().unwrap_or(0);
-            (f.iter().take(8).sum(), idle)
-        };
-        let (t0, i0) = sample();
+        let (t0, i0) = system_ticks();
         std::thread::sleep(std::time::Duration::from_millis(ms));
-        let (t1, i1) = sample();
+        let (t1, i1) = system_ticks();
         if t1 == t0 {
             0.0
         } else {
@@ -2021,18 +2025,7 @@ mod tests {
         let quiet = (0..10).map(|_| probe()).fold(f64::INFINITY, f64::min);
         // CPU ticks of (all processes busy, this process, total) since boot.
         let ticks = || -> (u64, u64, u64) {
-            let s = std::fs::read_to_string("/proc/stat").unwrap_or_default();
-            let f: Vec<u64> = s
-                .lines()
-                .next()
-                .unwrap_or("")
-                .split_whitespace()
-                .skip(1)
-                .take(8)
-                .filter_map(|x| x.parse().ok())
-                .collect();
-            let total: u64 = f.iter().sum();
-            let idle = f.get(3).copied().unwrap_or(0) + f.get(4).copied().unwrap_or(0);
+            let (total, idle) = system_ticks();
             let me = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
             let rest = &me[me.rfind(')').map_or(0, |p| p + 2)..];
             let mine: u64 = rest
