@@ -5,12 +5,20 @@
 //! their results zero.
 //!
 //! **Dummy particles carry no pressure of their own.** In the pressure gradient and in the
-//! pressure Laplacian a dummy neighbour j of particle i takes the pressure of i (P_j := P_i): it
-//! mirrors the particle that looks at it. In the Laplacian its term P_j − P_i vanishes (a
-//! Neumann-like wall); in the gradient it contributes 2 P_i r_ij W/|r_ij|², which completes the
-//! support of near-wall particles so that a uniform pressure exerts no net force on them. The
-//! paper is silent on dummy pressures; this choice needs no wall-to-dummy mapping, works
-//! unchanged for moving bodies, and keeps the pairwise (momentum-conserving) form of eq. (3).
+//! pressure Laplacian a dummy neighbour j of particle i takes the pressure of i continued by the
+//! hydrostatic gradient, P_j := max(P_i + ρ g·(r_j − r_i), 0) ([`dummy_pressure`]): the wall
+//! condition ∂P/∂n = ρ g·n of water at rest against a wall, and zero where that continuation
+//! reaches above the free surface (a dummy beside a surface particle is in air; a negative
+//! pressure there pulled surface particles into the wall). The paper is silent on dummy
+//! pressures. The
+//! plain mirror P_j := P_i (a zero normal gradient) is what many MPS codes use, but under gravity
+//! it is wrong by ρ g l0 per dummy layer: measured, it gave wall particles a pressure biased by
+//! about 0.45 ρ g l0 toward the fluid beside them (low on a floor, high under the flank of a
+//! wedge: +8 % on the buoyancy of a wedge held 10 l0 deep), and it left near-wall fluid out of
+//! hydrostatic balance. The acceleration of a moving wall is left out of the condition: its
+//! share ρ a l0 is below 1 % of the impact pressures it would correct. The rule needs no
+//! wall-to-dummy mapping, works unchanged for moving bodies, and keeps the pairwise form of
+//! eq. (3).
 
 use crate::kernel::Reference;
 use crate::math::{Real, Vector};
@@ -24,6 +32,14 @@ const CHUNK: usize = 1024;
 /// Runs `f(i)` for every particle in parallel and collects the results in particle order.
 fn per_particle<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
     (0..n).into_par_iter().with_min_len(CHUNK).map(f).collect()
+}
+
+/// The pressure a dummy neighbour at offset `d` = r_j − r_i takes for particle i: the
+/// particle's own pressure continued by the hydrostatic gradient `head` = ρ g, and not below
+/// zero, the pressure of the air above the free surface (see the module notes).
+#[inline]
+pub fn dummy_pressure(pi: Real, head: Vector, d: Vector) -> Real {
+    (pi + head.dot(d)).max(0.0)
 }
 
 /// Particle number density, eq. (5): ⟨n⟩_i = Σ_{j≠i} W(|r_j − r_i|).
@@ -120,14 +136,19 @@ pub fn laplacian(nb: &Neighbors, r: &Reference, phi: &[Real]) -> Vec<Real> {
 /// The momentum-conservative gradient, eq. (3):
 /// ⟨∇φ⟩_i = (D/n⁰) Σ_{j≠i} (φ_j + φ_i)/|r_j − r_i|² · (r_j − r_i) W(|r_j − r_i|).
 ///
-/// With `kind` given, a dummy neighbour takes φ_j := φ_i (see the module notes).
+/// With `dummies = (kind, ρg)` given, a dummy neighbour takes φ_j := [`dummy_pressure`].
 ///
 /// On a regular lattice with full support it is exact for linear fields. On an irregular
 /// arrangement the term 2φ_i Σ_j r_ij W/|r_ij|² no longer cancels: for the pressure it acts as
 /// a repulsion from crowded neighbours, which keeps the particle distribution regular, and it
 /// is what makes the pair forces equal and opposite (momentum conservation).
-pub fn gradient(nb: &Neighbors, r: &Reference, phi: &[Real], kind: Option<&[Kind]>) -> Vec<Vector> {
-    gradient_offset(nb, r, phi, kind, None)
+pub fn gradient(
+    nb: &Neighbors,
+    r: &Reference,
+    phi: &[Real],
+    dummies: Option<(&[Kind], Vector)>,
+) -> Vec<Vector> {
+    gradient_offset(nb, r, phi, dummies, None)
 }
 
 /// Pairs closer than this many l0 use this distance in the 1/|r_ij|² of the gradient.
@@ -165,7 +186,7 @@ pub fn gradient_offset(
     nb: &Neighbors,
     r: &Reference,
     phi: &[Real],
-    kind: Option<&[Kind]>,
+    dummies: Option<(&[Kind], Vector)>,
     offset: Option<&[Real]>,
 ) -> Vec<Vector> {
     let c = r.grad_coef();
@@ -175,11 +196,11 @@ pub fn gradient_offset(
         let base = phi[i] - offset.map_or(0.0, |o| 2.0 * o[i]);
         for k in nb.range(i) {
             let j = nb.j[k] as usize;
-            let pj = match kind {
-                Some(kind) if kind[j] == Kind::Dummy => phi[i],
+            let d = nb.dr[k];
+            let pj = match dummies {
+                Some((kind, head)) if kind[j] == Kind::Dummy => dummy_pressure(phi[i], head, d),
                 _ => phi[j],
             };
-            let d = nb.dr[k];
             g += ((pj + base) * nb.w[k] / d.norm2().max(floor2)) * d;
         }
         c * g

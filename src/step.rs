@@ -274,8 +274,10 @@ impl Stepper {
             .collect();
         lap(&mut self.timings.rest);
 
-        // 5. Assemble and solve the PPE, warm-started from the previous pressure.
-        let sys = pressure::assemble(&p.kind, &dirichlet, nb, &r, &source);
+        // 5. Assemble and solve the PPE, warm-started from the previous pressure. Dummy
+        //    particles take the hydrostatic continuation of their neighbour's pressure.
+        let head = self.rho * self.gravity;
+        let sys = pressure::assemble(&p.kind, &dirichlet, nb, &r, &source, head, &p.p);
         let mut x: Vec<Real> = sys
             .particle_of
             .iter()
@@ -317,7 +319,7 @@ impl Stepper {
             GradientForm::Conservative => vec![0.0; p.len()],
             GradientForm::LocalMinimum => operators::local_minimum(nb, &p.p, &p.kind),
         };
-        let grad = operators::gradient_offset(nb, &r, &p.p, Some(&p.kind), Some(&offset));
+        let grad = operators::gradient_offset(nb, &r, &p.p, Some((&p.kind, head)), Some(&offset));
         bodies.pressure_solved(p, dt);
         lap(&mut self.timings.operators);
         let c = dt / rho;

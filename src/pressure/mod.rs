@@ -10,7 +10,10 @@
 //!
 //! whose matrix has A_ii = Σ_j W_ij over fluid and wall neighbours (Dirichlet ones included:
 //! their P_j = 0 moves nothing to the right-hand side) and A_ij = −W_ij for unknown neighbours j.
-//! Dummy neighbours take P_j := P_i (see `operators`), so they add nothing. With constant n⁰ and
+//! Dummy neighbours take P_j := max(P_i + ρ g·(r_j − r_i), 0) (see `operators::dummy_pressure`),
+//! the branch chosen with the previous step's P_i: where the continuation is non-negative a dummy
+//! adds the known W_ij ρ g·(r_j − r_i) to the right-hand side, elsewhere it is a zero-pressure
+//! neighbour and adds W_ij to the diagonal. With constant n⁰ and
 //! λ the matrix is symmetric and, wherever a connected group of unknowns touches a Dirichlet
 //! particle, positive definite: conjugate gradient applies.
 //!
@@ -28,7 +31,7 @@ pub mod precond;
 pub mod solver;
 
 use crate::kernel::Reference;
-use crate::math::Real;
+use crate::math::{Real, Vector};
 use crate::neighbors::Neighbors;
 use crate::particles::Kind;
 use csr::Csr;
@@ -53,13 +56,16 @@ pub struct PressureSystem {
 }
 
 /// Assembles the PPE from the neighbour lists at r*. `source[i]` is the right-hand side of
-/// eq. (9) for particle i; `dirichlet[i]` marks particles with P = 0.
+/// eq. (9) for particle i; `dirichlet[i]` marks particles with P = 0; `head` = ρ g and the
+/// previous pressure `p_prev` set the pressure of dummy neighbours.
 pub fn assemble(
     kind: &[Kind],
     dirichlet: &[bool],
     nb: &Neighbors,
     r: &Reference,
     source: &[Real],
+    head: Vector,
+    p_prev: &[Real],
 ) -> PressureSystem {
     let np = kind.len();
     let mut unknown_of = vec![NOT_UNKNOWN; np];
@@ -80,6 +86,8 @@ pub fn assemble(
     // A neighbour enters row i when it is a fluid or wall particle with a non-zero weight; it
     // adds to the diagonal, and it has a column when it is itself an unknown.
     let enters = |j: usize, w: f64| w != 0.0 && kind[j] != Kind::Dummy;
+    // A dummy neighbour whose hydrostatic continuation P_i + ρ g·r_ij is non-negative.
+    let wet = |pi: Real, h: Real| pi + h >= 0.0;
     // Pass 1: row lengths (the diagonal plus the unknown neighbours), in parallel.
     let lens: Vec<usize> = particle_of
         .par_iter()
@@ -108,8 +116,17 @@ pub fn assemble(
     let rhs: Vec<Real> = particle_of
         .par_iter()
         .map(|&ip| {
-            if free(ip as usize) {
-                scale * source[ip as usize]
+            let i = ip as usize;
+            if free(i) {
+                // Dummy neighbours: W_ij (P_i − P_j) = −W_ij ρ g·r_ij moves to the right.
+                let dummies: Real = nb
+                    .range(i)
+                    .filter(|&k| nb.wl[k] != 0.0 && kind[nb.j[k] as usize] == Kind::Dummy)
+                    .map(|k| (nb.wl[k], head.dot(nb.dr[k])))
+                    .filter(|&(_, h)| wet(p_prev[i], h))
+                    .map(|(w, h)| w * h)
+                    .sum::<Real>();
+                scale * source[i] + dummies
             } else {
                 0.0
             }
@@ -150,6 +167,9 @@ pub fn assemble(
             for k in nb.range(i) {
                 let j = nb.j[k] as usize;
                 let w = nb.wl[k];
+                if w != 0.0 && kind[j] == Kind::Dummy && !wet(p_prev[i], head.dot(nb.dr[k])) {
+                    diag += w;
+                }
                 if !enters(j, w) {
                     continue;
                 }
