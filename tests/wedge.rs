@@ -234,13 +234,13 @@ fn tilts_reproduce_the_papers_findings() {
 /// A wedge held immersed in still water feels its buoyancy: the vertical force, averaged over
 /// the second half of 1 s at rest, equals ρ g A with A the area of the wedge below the calm
 /// surface, within 2 %. This check FAILS at present and is not run by default: measured at
-/// l0 = 0.01 m with the keel 0.1 m deep, 197.7 N/m against ρ g A = 169.7 N/m (+16.5 %). The force
-/// is right at first (172 N/m, +1.3 %, over the first 0.05 s) and then climbs with the spurious
-/// currents that still water develops near walls (kinetic energy ~1 J/m after 1 s, the same
-/// without the body); see docs/validation.md. Run it with `cargo test --release -- --ignored`
-/// to check a fix.
+/// l0 = 0.01 m with the keel 0.1 m deep, 196.0 N/m against ρ g A = 169.7 N/m (+15.5 %). Over
+/// the first 0.1 s the force is +5.1 % (a wall-pressure error of the order of l0); it then
+/// climbs with the spurious currents that still water develops (kinetic energy ~1 J/m after
+/// 1 s, the same without the body); see docs/validation.md. Run it with
+/// `cargo test --release -- --ignored` to check a fix.
 #[test]
-#[ignore = "fails: +16.5 % at l0 = 0.01 m (the force drifts up with spurious near-wall currents; see docs/validation.md)"]
+#[ignore = "fails: +15.5 % at l0 = 0.01 m (the force drifts up with spurious near-wall currents; see docs/validation.md)"]
 fn body_at_rest_feels_its_buoyancy() {
     let depth = 0.1;
     let case = wedge("wedge-tilt0", 0.01, |c| {
