@@ -258,16 +258,24 @@ impl RigidBody {
     }
 
     /// Wagner's wetting speed ċ = (π/2)·V/tan β of the flatter of the two sides meeting at the
-    /// keel, V the keel's downward speed and β that side's angle above the horizontal in the
-    /// world frame; zero while the keel is more than `reach` above `surface` or rising. This is
-    /// the speed at which the spray root runs along the body, twice it the jet's: the fastest
-    /// thing in a wedge entry, which the time step must follow (see `Simulation::next_dt`).
+    /// keel that the spray root has not yet left, V the keel's downward speed and β that side's
+    /// angle above the horizontal in the world frame; zero while the keel is more than `reach`
+    /// above `surface` or rising. This is the speed at which the spray root runs along the body,
+    /// twice it the jet's: the fastest thing in a wedge entry, which the time step must follow
+    /// (see `Simulation::next_dt`).
+    ///
+    /// A side stops counting once Wagner's wetted half-width (π/2)ζ/tan β, ζ the keel's depth
+    /// below `surface`, reaches its chine, that is once ζ ≥ (2/π)·h with h the chine's height
+    /// above the keel: the flow then separates at the chine and no spray root runs along the
+    /// side any more. Wagner's wetted width is the smaller one (measured: the wetted half-width
+    /// is 12 % above it at l0 = 0.01 m), so the limit is held a little longer than needed.
     pub fn wetting_speed(&self, surface: Real, reach: Real) -> Real {
         let keel = self.keel_world();
         let v = -self.velocity_at(self.keel).y;
         if keel.y > surface + reach || v <= 0.0 {
             return 0.0;
         }
+        let depth = surface - keel.y;
         let n = self.outline.len();
         let k = self
             .outline
@@ -276,11 +284,13 @@ impl RigidBody {
             .unwrap_or(0);
         let tan_min = [self.outline[(k + 1) % n], self.outline[(k + n - 1) % n]]
             .iter()
-            .map(|q| {
-                let d = (*q - self.keel).rotated(self.theta);
-                (d.y / d.x.abs().max(Real::MIN_POSITIVE)).max(0.0)
-            })
+            .map(|q| (*q - self.keel).rotated(self.theta))
+            .filter(|d| depth < std::f64::consts::FRAC_2_PI * d.y)
+            .map(|d| (d.y / d.x.abs().max(Real::MIN_POSITIVE)).max(0.0))
             .fold(Real::MAX, Real::min);
+        if tan_min == Real::MAX {
+            return 0.0;
+        }
         // A side at or below the horizontal would slam flat: bound the speed at a 1° side.
         std::f64::consts::FRAC_PI_2 * v / tan_min.max(1.0f64.to_radians().tan())
     }
@@ -421,6 +431,45 @@ mod tests {
         assert!((a - 0.5 * 0.5 * h).abs() < 1e-12);
         assert!((c.y - 2.0 * h / 3.0).abs() < 1e-12 && c.x.abs() < 1e-12);
         assert!(j > 0.0);
+    }
+
+    #[test]
+    fn wetting_speed_follows_each_side_until_its_chine_wets() {
+        // 30° wedge tilted by 20°: left side at 10°, right at 50°; B = 0.5 m.
+        let outline = wedge_outline(30.0, 0.5, 20.0);
+        let mut b = RigidBody {
+            outline: outline.clone(),
+            keel: outline[0],
+            mass: 1.0,
+            inertia: 1.0,
+            cog_local: Vector::ZERO,
+            x: Vector::ZERO,
+            theta: 0.0,
+            v: Vector::new(0.0, -3.0),
+            omega: 0.0,
+            motion: Motion::Free(vec![Dof::Y]),
+            sensors: Vec::new(),
+            force: Vector::ZERO,
+            moment: 0.0,
+            elements: Vec::new(),
+            first_id: 0,
+        };
+        let h = |q: Vector| (q - outline[0]).y;
+        let (h_left, h_right) = (h(outline[2]), h(outline[1]));
+        assert!(h_left < h_right);
+        let c = |tan_deg: Real| std::f64::consts::FRAC_PI_2 * 3.0 / tan_deg.to_radians().tan();
+        // Above the water by more than the reach: no limit.
+        assert_eq!(b.wetting_speed(-0.1, 0.01), 0.0);
+        // Just entered: the flatter (left, 10°) side sets the speed.
+        assert!((b.wetting_speed(0.001, 0.01) - c(10.0)).abs() < 1e-9);
+        // The left chine has wetted (depth above (2/π) h_left): the right side (50°) sets it.
+        let s = std::f64::consts::FRAC_2_PI;
+        assert!((b.wetting_speed(1.01 * s * h_left, 0.01) - c(50.0)).abs() < 1e-9);
+        // Both chines wet: no spray root left on the body.
+        assert_eq!(b.wetting_speed(1.01 * s * h_right, 0.01), 0.0);
+        // Rising: no limit.
+        b.v = Vector::new(0.0, 1.0);
+        assert_eq!(b.wetting_speed(0.001, 0.01), 0.0);
     }
 
     #[test]
