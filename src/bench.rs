@@ -215,3 +215,44 @@ pub fn run(case: Case, warmup: usize, steps: usize) -> Result<BenchReport, Strin
         accuracy,
     })
 }
+
+impl std::fmt::Display for BenchReport {
+    /// The report as printed by `mps bench`: one line each for the set-up, the per-phase
+    /// costs, the solver and the accuracy against the reference solve.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let m = &self.ms_per_step;
+        writeln!(
+            f,
+            "case {}: {} particles ({} fluid), {} threads, {} timed steps",
+            self.case, self.particles, self.fluid, self.threads, self.steps
+        )?;
+        writeln!(
+            f,
+            "ms/step: neighbours {:.1}, operators {:.1}, PPE assembly {:.1}, PPE solve {:.1}, rest {:.1}; total {:.1} (median {:.1})",
+            m.neighbors,
+            m.operators,
+            m.ppe_assembly,
+            m.ppe_solve,
+            m.rest,
+            m.total,
+            self.median_step_ms
+        )?;
+        writeln!(
+            f,
+            "PPE iterations/step {:.1} (tolerance {:.0e}); peak memory {:.0} MB",
+            self.ppe_iterations, self.ppe_tolerance, self.peak_memory_mb
+        )?;
+        if let Some(a) = &self.accuracy {
+            writeln!(
+                f,
+                "last step against a {:.0e} solve ({} iterations): max |dP| {:.3e} Pa, max |dP| / max |P| {:.3e} (max |P| {:.1} Pa)",
+                REFERENCE_TOLERANCE,
+                a.reference_iterations,
+                a.max_abs_pa,
+                a.max_rel,
+                a.max_pressure_pa
+            )?;
+        }
+        Ok(())
+    }
+}

@@ -17,6 +17,49 @@ struct Cli {
     command: Command,
 }
 
+/// Worker threads, shared by every command that computes.
+#[derive(clap::Args)]
+struct Threads {
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+impl Threads {
+    /// Starts the global thread pool with the requested number of threads.
+    fn start(&self) -> Result<(), String> {
+        if let Some(n) = self.threads {
+            if n == 0 {
+                return Err("--threads must be at least 1".into());
+            }
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build_global()
+                .map_err(|e| format!("cannot start {n} threads: {e}"))?;
+        }
+        Ok(())
+    }
+}
+
+/// Checkpoint cadence of `run` and `resume`.
+#[derive(clap::Args)]
+struct Checkpoints {
+    /// Write a checkpoint every N steps (0: only when interrupted).
+    #[arg(long = "checkpoint-every", default_value_t = 0)]
+    checkpoint_every: u64,
+}
+
+/// Time step and end time overriding a case.
+#[derive(clap::Args)]
+struct Timing {
+    /// Time step (s), overriding the case.
+    #[arg(long)]
+    dt: Option<f64>,
+    /// End time (s), overriding the case.
+    #[arg(long = "end-time")]
+    end_time: Option<f64>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a case (a TOML file or a preset name; the main job when omitted).
@@ -29,32 +72,24 @@ enum Command {
         /// Particle spacing l0 (m), overriding the case.
         #[arg(long)]
         l0: Option<f64>,
-        /// Time step (s), overriding the case.
-        #[arg(long)]
-        dt: Option<f64>,
-        /// End time (s), overriding the case.
-        #[arg(long = "end-time")]
-        end_time: Option<f64>,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
+        #[command(flatten)]
+        timing: Timing,
+        #[command(flatten)]
+        threads: Threads,
         /// Overwrite a non-empty output directory.
         #[arg(long)]
         force: bool,
-        /// Write a checkpoint every N steps (0: only when interrupted).
-        #[arg(long = "checkpoint-every", default_value_t = 0)]
-        checkpoint_every: u64,
+        #[command(flatten)]
+        checkpoints: Checkpoints,
     },
     /// Continue an interrupted or killed run from the last checkpoint in its output directory.
     Resume {
         /// Output directory of the run.
         dir: PathBuf,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Write a checkpoint every N steps (0: only when interrupted).
-        #[arg(long = "checkpoint-every", default_value_t = 0)]
-        checkpoint_every: u64,
+        #[command(flatten)]
+        threads: Threads,
+        #[command(flatten)]
+        checkpoints: Checkpoints,
     },
     /// List the built-in cases.
     Cases,
@@ -77,9 +112,8 @@ enum Command {
         /// Particle spacing l0 (m), overriding the case.
         #[arg(long)]
         l0: Option<f64>,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
+        #[command(flatten)]
+        threads: Threads,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
@@ -127,32 +161,15 @@ enum Command {
         /// Output directory (default: out/<case name>-convergence); run k goes to DIR/l0_<value>.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Time step (s) of every run, overriding the case.
-        #[arg(long)]
-        dt: Option<f64>,
-        /// End time (s) of every run, overriding the case.
-        #[arg(long = "end-time")]
-        end_time: Option<f64>,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
+        /// Time step and end time of every run.
+        #[command(flatten)]
+        timing: Timing,
+        #[command(flatten)]
+        threads: Threads,
         /// Overwrite non-empty run directories.
         #[arg(long)]
         force: bool,
     },
-}
-
-fn threads(n: Option<usize>) -> Result<(), String> {
-    if let Some(n) = n {
-        if n == 0 {
-            return Err("--threads must be at least 1".into());
-        }
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .map_err(|e| format!("cannot start {n} threads: {e}"))?;
-    }
-    Ok(())
 }
 
 /// Whether `x` is a finite positive number.
@@ -210,16 +227,15 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
             case,
             out,
             l0,
-            dt,
-            end_time,
-            threads: nt,
+            timing: Timing { dt, end_time },
+            threads,
             force,
-            checkpoint_every,
+            checkpoints: Checkpoints { checkpoint_every },
         } => {
             let name = case.unwrap_or_else(|| DEFAULT_PRESET.to_string());
             let mut c = Case::load(&name).map_err(bad)?;
             c.apply(&Overrides { l0, dt, end_time }).map_err(bad)?;
-            threads(nt).map_err(bad)?;
+            threads.start().map_err(bad)?;
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&c.name));
             let mut sim = Simulation::new(c);
             let counts = sim.counts();
@@ -242,10 +258,10 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
         }
         Command::Resume {
             dir,
-            threads: nt,
-            checkpoint_every,
+            threads,
+            checkpoints: Checkpoints { checkpoint_every },
         } => {
-            threads(nt).map_err(bad)?;
+            threads.start().map_err(bad)?;
             let opts = RunOptions {
                 out: dir.clone(),
                 progress: true,
@@ -275,7 +291,7 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
             warmup,
             steps,
             l0,
-            threads: nt,
+            threads,
             json,
         } => {
             let mut c = mps::bench::bench_case(case.as_deref()).map_err(bad)?;
@@ -290,40 +306,12 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                 end_time: None,
             })
             .map_err(bad)?;
-            threads(nt).map_err(bad)?;
+            threads.start().map_err(bad)?;
             let r = mps::bench::run(c, warmup, steps).map_err(|e| (3, e))?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r).unwrap());
             } else {
-                let m = r.ms_per_step;
-                println!(
-                    "case {}: {} particles ({} fluid), {} threads, {} timed steps",
-                    r.case, r.particles, r.fluid, r.threads, r.steps
-                );
-                println!(
-                    "ms/step: neighbours {:.1}, operators {:.1}, PPE assembly {:.1}, PPE solve {:.1}, rest {:.1}; total {:.1} (median {:.1})",
-                    m.neighbors,
-                    m.operators,
-                    m.ppe_assembly,
-                    m.ppe_solve,
-                    m.rest,
-                    m.total,
-                    r.median_step_ms
-                );
-                println!(
-                    "PPE iterations/step {:.1} (tolerance {:.0e}); peak memory {:.0} MB",
-                    r.ppe_iterations, r.ppe_tolerance, r.peak_memory_mb
-                );
-                if let Some(a) = r.accuracy {
-                    println!(
-                        "last step against a {:.0e} solve ({} iterations): max |dP| {:.3e} Pa, max |dP| / max |P| {:.3e} (max |P| {:.1} Pa)",
-                        mps::bench::REFERENCE_TOLERANCE,
-                        a.reference_iterations,
-                        a.max_abs_pa,
-                        a.max_rel,
-                        a.max_pressure_pa
-                    );
-                }
+                print!("{r}");
             }
             Ok(())
         }
@@ -367,14 +355,13 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
             case,
             l0,
             out,
-            dt,
-            end_time,
-            threads: nt,
+            timing: Timing { dt, end_time },
+            threads,
             force,
         } => {
             let l0 = mps::convergence::parse_l0_list(&l0).map_err(bad)?;
             let c = Case::load(&case).map_err(bad)?;
-            threads(nt).map_err(bad)?;
+            threads.start().map_err(bad)?;
             let out =
                 out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-convergence", c.name)));
             let opts = mps::convergence::ConvergenceOptions {

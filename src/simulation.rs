@@ -357,7 +357,7 @@ impl Simulation {
 
     /// The length of the next step: the case's fixed dt, or for `dt = "auto"`
     /// min(dt_max, courant · l0 / u_max) with u_max the largest speed of interior fluid particles
-    /// (see [`Simulation::interior`]), of body particles and, for a body whose keel is in the
+    /// (see [`Simulation::interior`]), of the particles of bodies near fluid and, for a body whose keel is in the
     /// water, of its spray root (Wagner's wetting speed, [`crate::body::RigidBody::wetting_speed`]),
     /// shortened to land on the end time in steps of at least about half that length. The spray
     /// root matters most: measured on the wedge, the impact pressure goes wrong when it crosses
@@ -370,10 +370,11 @@ impl Simulation {
         }
         let p = &self.particles;
         let n_full = 0.95 * self.stepper.reference.n0;
+        let near = self.bodies_near_fluid();
         let umax = (0..p.len())
             .filter(|&i| match p.kind[i] {
                 Kind::Fluid => self.interior(i, n_full),
-                _ => p.body[i] != crate::particles::NO_BODY,
+                _ => p.body[i] != crate::particles::NO_BODY && near[p.body[i] as usize],
             })
             .map(|i| p.vel[i].norm())
             .fold(0.0, Real::max);
@@ -403,6 +404,43 @@ impl Simulation {
             dt
         };
         dt.max(1e-6 * tm.dt_max)
+    }
+
+    /// For each body, whether its speed must limit the time step: it has a wall particle with a
+    /// fluid neighbour (within r_e at the last step), or it moves fast enough to cover half of
+    /// r_e in one step of dt_max. A body falling through air farther than that from any fluid
+    /// cannot reach the fluid within the step, and its particles interact with nothing, so its
+    /// speed does not shorten the step (the free fall of the wedge presets: 689 → about 640
+    /// steps before entry).
+    fn bodies_near_fluid(&self) -> Vec<bool> {
+        let (p, nb) = (&self.particles, &self.stepper.nb);
+        let reach = 0.5 * self.stepper.reference.re;
+        let dt_max = self.case.time.dt_max;
+        let mut near: Vec<bool> = self
+            .bodies
+            .list
+            .iter()
+            .map(|b| {
+                let corner = b.outline.iter().map(|q| q.norm()).fold(0.0, Real::max);
+                (b.v.norm() + b.omega.abs() * 2.0 * corner) * dt_max > reach
+            })
+            .collect();
+        if nb.offsets.len() != p.len() + 1 {
+            return vec![true; near.len()];
+        }
+        for i in 0..p.len() {
+            let b = p.body[i];
+            if b != crate::particles::NO_BODY
+                && !near[b as usize]
+                && p.kind[i] == Kind::Wall
+                && nb.j[nb.range(i)]
+                    .iter()
+                    .any(|&j| p.kind[j as usize] == Kind::Fluid)
+            {
+                near[b as usize] = true;
+            }
+        }
+        near
     }
 
     /// Whether particle `i` is interior fluid for the Courant check: full support (number density

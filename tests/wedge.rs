@@ -63,6 +63,54 @@ fn free_fall_reaches_the_ideal_entry_velocity() {
     assert!((te - te0).abs() < dt);
 }
 
+/// The adaptive step ignores a body falling through air far from any fluid and follows it once
+/// it comes within reach: with a Courant target of 0.05 at l0 = 0.01 m a body faster than
+/// 1 m/s would ask for less than dt_max, which must happen only near the water.
+#[test]
+fn adaptive_step_follows_a_falling_body_only_near_the_water() {
+    let case = wedge("wedge-tilt0", 0.01, |c| {
+        c.tank.width = 1.0;
+        c.fluid[0].x = [0.0, 1.0];
+        c.fluid[0].y = [0.0, 0.5];
+        let b = c.body.as_mut().unwrap();
+        b.x = 0.5;
+        b.drop_height = 0.2;
+        c.time.courant = 0.05;
+    });
+    let (dt_max, l0, courant) = (case.time.dt_max, case.particles.l0, case.time.courant);
+    let surface = case.surface_level();
+    let re = case.particles.re * l0;
+    let mut sim = Simulation::new(case);
+    let (mut far_fast, mut near_limited) = (0, 0);
+    while sim.t_entry.is_none() {
+        let body = &sim.bodies.list[0];
+        let (gap, v) = (body.keel_world().y - surface, body.v.norm());
+        let dt = sim.next_dt();
+        // Farther than twice r_e from the water, a body faster than courant·l0/dt_max does
+        // not shorten the step.
+        if gap > 2.0 * re && v > courant * l0 / dt_max {
+            assert_eq!(
+                dt, dt_max,
+                "step shortened by a body {gap} m above the water"
+            );
+            far_fast += 1;
+        }
+        // Within r_e, the body's speed (and its spray root) does.
+        if gap < re {
+            assert!(
+                dt <= courant * l0 / v + 1e-15,
+                "dt {dt} at gap {gap} m, v {v} m/s"
+            );
+            near_limited += 1;
+        }
+        sim.step().unwrap();
+    }
+    println!(
+        "falling body: {far_fast} fast steps far from the water at dt_max, {near_limited} limited steps near it"
+    );
+    assert!(far_fast > 10 && near_limited > 0);
+}
+
 /// Constant-velocity entry at 3.13 m/s: vertical force per unit width against Wagner and
 /// generalized Wagner over 5–25 ms after entry, and the wetted half-width against
 /// c = (π/2) V t / tan β.
