@@ -18,6 +18,15 @@ fn wedge(name: &str, l0: f64, edit: impl FnOnce(&mut Case)) -> Case {
     c
 }
 
+/// Narrows the water to 1 m wide and 0.5 m deep with the body over its middle (for the cases
+/// where the far field does not matter: the air phase, a body at rest).
+fn narrow(c: &mut Case) {
+    c.tank.width = 1.0;
+    c.fluid[0].x = [0.0, 1.0];
+    c.fluid[0].y = [0.0, 0.5];
+    c.body.as_mut().unwrap().x = 0.5;
+}
+
 /// Runs until `t_after` seconds after entry; returns the simulation and the series rows
 /// (t, columns...).
 fn run_after_entry(case: Case, t_after: f64) -> (Simulation, Vec<Vec<f64>>) {
@@ -45,10 +54,7 @@ fn col(sim: &Simulation, name: &str) -> usize {
 #[test]
 fn free_fall_reaches_the_ideal_entry_velocity() {
     let case = wedge("wedge-tilt0", 0.01, |c| {
-        c.tank.width = 1.0;
-        c.fluid[0].x = [0.0, 1.0];
-        c.fluid[0].y = [0.0, 0.5];
-        c.body.as_mut().unwrap().x = 0.5;
+        narrow(c);
     });
     let (g, h, dt) = (case.physics.gravity, 0.5, case.time.dt_max());
     let (sim, _) = run_after_entry(case, 0.0);
@@ -69,11 +75,8 @@ fn free_fall_reaches_the_ideal_entry_velocity() {
 #[test]
 fn adaptive_step_follows_a_falling_body_only_near_the_water() {
     let case = wedge("wedge-tilt0", 0.01, |c| {
-        c.tank.width = 1.0;
-        c.fluid[0].x = [0.0, 1.0];
-        c.fluid[0].y = [0.0, 0.5];
+        narrow(c);
         let b = c.body.as_mut().unwrap();
-        b.x = 0.5;
         b.drop_height = 0.2;
         c.time.courant = 0.05;
     });
@@ -292,11 +295,8 @@ fn tilts_reproduce_the_papers_findings() {
 fn body_at_rest_feels_its_buoyancy() {
     let depth = 0.1;
     let case = wedge("wedge-tilt0", 0.01, |c| {
-        c.tank.width = 1.0;
-        c.fluid[0].x = [0.0, 1.0];
-        c.fluid[0].y = [0.0, 0.5];
+        narrow(c);
         let b = c.body.as_mut().unwrap();
-        b.x = 0.5;
         b.start = "rest".into();
         b.drop_height = -depth;
         b.motion = "prescribed".into();
