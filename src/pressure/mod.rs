@@ -113,46 +113,31 @@ pub fn assemble(
     let nnz = m.indptr[n];
     m.indices = vec![0; nnz];
     m.values = vec![0.0; nnz];
-    let rhs: Vec<Real> = particle_of
-        .par_iter()
-        .map(|&ip| {
-            let i = ip as usize;
-            if free(i) {
-                // Dummy neighbours: W_ij (P_i − P_j) = −W_ij ρ g·r_ij moves to the right.
-                let dummies: Real = nb
-                    .range(i)
-                    .filter(|&k| nb.wl[k] != 0.0 && kind[nb.j[k] as usize] == Kind::Dummy)
-                    .map(|k| (nb.wl[k], head.dot(nb.dr[k])))
-                    .filter(|&(_, h)| wet(p_prev[i], h))
-                    .map(|(w, h)| w * h)
-                    .sum::<Real>();
-                scale * source[i] + dummies
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    // Pass 2: fill each chunk of rows in its own disjoint piece of the arrays, in parallel;
-    // columns sorted within the row (neighbour lists are nearly sorted already, as particles
-    // are kept in cell order).
+    let mut rhs: Vec<Real> = vec![0.0; n];
+    // Pass 2: fill each chunk of rows (matrix and right-hand side) in its own disjoint piece of
+    // the arrays, in parallel; columns sorted within the row (neighbour lists are nearly sorted
+    // already, as particles are kept in cell order).
     const ROWS: usize = 1024;
     let mut pieces = Vec::with_capacity(n / ROWS + 1);
     {
         let (mut cols, mut vals) = (&mut m.indices[..], &mut m.values[..]);
+        let mut rhs_rest = &mut rhs[..];
         let mut first = 0;
         while first < n {
             let last = (first + ROWS).min(n);
             let len = m.indptr[last] - m.indptr[first];
             let (a, ra) = std::mem::take(&mut cols).split_at_mut(len);
             let (b, rb) = std::mem::take(&mut vals).split_at_mut(len);
-            pieces.push((first..last, a, b));
-            (cols, vals) = (ra, rb);
+            let (c, rc) = std::mem::take(&mut rhs_rest).split_at_mut(last - first);
+            pieces.push((first..last, a, b, c));
+            (cols, vals, rhs_rest) = (ra, rb, rc);
             first = last;
         }
     }
     let indptr = &m.indptr;
-    pieces.into_par_iter().for_each(|(rows, cols, vals)| {
+    pieces.into_par_iter().for_each(|(rows, cols, vals, rhs)| {
         let base = indptr[rows.start];
+        let first = rows.start;
         let mut entries: Vec<(u32, f64)> = Vec::with_capacity(32);
         for row in rows {
             let i = particle_of[row] as usize;
@@ -163,12 +148,19 @@ pub fn assemble(
                 continue;
             }
             entries.clear();
-            let mut diag = 0.0;
+            let (mut diag, mut dummies) = (0.0, 0.0);
             for k in nb.range(i) {
                 let j = nb.j[k] as usize;
                 let w = nb.wl[k];
-                if w != 0.0 && kind[j] == Kind::Dummy && !wet(p_prev[i], head.dot(nb.dr[k])) {
-                    diag += w;
+                if w != 0.0 && kind[j] == Kind::Dummy {
+                    // A wet dummy: W_ij (P_i − P_j) = −W_ij ρ g·r_ij moves to the right; a dry
+                    // one is a zero-pressure neighbour.
+                    let h = head.dot(nb.dr[k]);
+                    if wet(p_prev[i], h) {
+                        dummies += w * h;
+                    } else {
+                        diag += w;
+                    }
                 }
                 if !enters(j, w) {
                     continue;
@@ -178,6 +170,7 @@ pub fn assemble(
                     entries.push((unknown_of[j], -w));
                 }
             }
+            rhs[row - first] = scale * source[i] + dummies;
             entries.push((row as u32, diag));
             entries.sort_unstable_by_key(|e| e.0);
             for (k, &(c, v)) in entries.iter().enumerate() {
