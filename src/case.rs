@@ -210,7 +210,8 @@ fn default_re() -> Real {
 pub struct TimeSpec {
     /// `dt`: time step (s), or `"auto"`: each step takes
     /// dt = min(`dt_max`, `courant` · l0 / u_max), u_max the largest speed of interior fluid
-    /// particles (as for `max_courant`) and of body particles.
+    /// particles (as for `max_courant`), of bodies near fluid and of a body's spray root (see
+    /// `Simulation::next_dt`).
     pub dt: TimeStep,
     /// `dt_max`: the largest step of `dt = "auto"` (s); default 0.0005.
     #[serde(default = "default_dt_max")]
