@@ -160,10 +160,24 @@ fn constant_velocity_entry_against_wagner_theory() {
     assert!(c > c_karman && c < 1.2 * c_wagner, "wetted half-width {c}");
 }
 
-/// The three tilt presets at coarse resolution (l0 = 0.01 m) from contact, 20 ms after entry:
-/// (peak S1, S1 wetting time, R1 wetting time, wetted left, wetted right, v at 20 ms), and for
-/// the symmetric wedge the momentum-theory velocities at 20 ms (Wagner, von Kármán).
-type TiltRun = (f64, f64, f64, f64, f64, f64);
+/// What one tilt run recorded, 20 ms after entry.
+struct TiltRun {
+    /// Peak pressure at S1 (Pa).
+    s1_peak: f64,
+    /// Mean pressure at S1 over 5–20 ms after entry (Pa).
+    s1_mean: f64,
+    /// Times after entry at which S1 and R1 first read a pressure (s).
+    s1_wets: f64,
+    r1_wets: f64,
+    /// Wetted lengths along the left and right sides (m).
+    wetted_left: f64,
+    wetted_right: f64,
+    /// Downward velocity 20 ms after entry (m/s).
+    v20: f64,
+}
+
+/// The three tilt presets at coarse resolution (l0 = 0.01 m) from contact, 20 ms after entry,
+/// and for the symmetric wedge the momentum-theory velocities at 20 ms (Wagner, von Kármán).
 fn tilt_runs() -> (Vec<TiltRun>, (f64, f64)) {
     let mut theory = (0.0, 0.0);
     let mut out = Vec::new();
@@ -187,6 +201,12 @@ fn tilt_runs() -> (Vec<TiltRun>, (f64, f64)) {
                 .map_or(f64::INFINITY, |r| r[kt] - te)
         };
         let v20 = -rows.last().unwrap()[kv];
+        let window: Vec<f64> = rows
+            .iter()
+            .filter(|r| r[kt] - te >= 0.005)
+            .map(|r| r[ks1])
+            .collect();
+        let s1_mean = window.iter().sum::<f64>() / window.len() as f64;
         // Wetted lengths along each side at the end: body wall particles under pressure.
         let p = &sim.particles;
         let b = &sim.bodies.list[0];
@@ -207,7 +227,7 @@ fn tilt_runs() -> (Vec<TiltRun>, (f64, f64)) {
             }
         }
         println!(
-            "{name}: peak S1 {:.0} Pa, R1 {:.0} Pa; S1 wets at {:.1} ms, R1 at {:.1} ms; wetted left {:.3} m, right {:.3} m; v at 20 ms {:.3} m/s",
+            "{name}: peak S1 {:.0} Pa, R1 {:.0} Pa; mean S1 over 5-20 ms {s1_mean:.0} Pa; S1 wets at {:.1} ms, R1 at {:.1} ms; wetted left {:.3} m, right {:.3} m; v at 20 ms {:.3} m/s",
             peak(ks1),
             peak(kr1),
             1e3 * first(ks1),
@@ -216,7 +236,15 @@ fn tilt_runs() -> (Vec<TiltRun>, (f64, f64)) {
             right,
             v20
         );
-        out.push((peak(ks1), first(ks1), first(kr1), left, right, v20));
+        out.push(TiltRun {
+            s1_peak: peak(ks1),
+            s1_mean,
+            s1_wets: first(ks1),
+            r1_wets: first(kr1),
+            wetted_left: left,
+            wetted_right: right,
+            v20,
+        });
         if name == "wedge-tilt0" {
             // Free fall with added mass m_a = ½ρπc² (reference README): d((M + m_a)V)/dt = Mg
             // before the chines wet, so V = (V₀ + g t)/(1 + ρπc²/(2M)), with Wagner's c = kζ
@@ -251,34 +279,34 @@ fn tilt_runs() -> (Vec<TiltRun>, (f64, f64)) {
 #[test]
 fn tilts_reproduce_the_papers_findings() {
     let (out, (v_wagner, v_karman)) = tilt_runs();
-    // Peak pressure at S1 rises with tilt.
-    assert!(
-        out[0].0 < out[1].0 && out[1].0 < out[2].0,
-        "S1 peaks {:?}",
-        out.iter().map(|o| o.0).collect::<Vec<_>>()
-    );
+    let list = |f: fn(&TiltRun) -> f64| out.iter().map(f).collect::<Vec<_>>();
+    let rising = |f: fn(&TiltRun) -> f64| out[0..2].iter().zip(&out[1..]).all(|(a, b)| f(a) < f(b));
+    // The pressure at S1 rises with tilt: its peak and its mean over 5–20 ms.
+    assert!(rising(|o| o.s1_peak), "S1 peaks {:?}", list(|o| o.s1_peak));
+    assert!(rising(|o| o.s1_mean), "S1 means {:?}", list(|o| o.s1_mean));
     for o in &out[1..] {
         // The left side wets first and more.
         assert!(
-            o.1 <= o.2,
+            o.s1_wets <= o.r1_wets,
             "left sensor wets at {} s, right at {} s",
-            o.1,
-            o.2
+            o.s1_wets,
+            o.r1_wets
         );
-        assert!(o.3 > o.4, "wetted left {} m, right {} m", o.3, o.4);
+        assert!(
+            o.wetted_left > o.wetted_right,
+            "wetted left {} m, right {} m",
+            o.wetted_left,
+            o.wetted_right
+        );
     }
     // The wedge decelerates faster with tilt.
-    assert!(
-        out[0].5 > out[1].5 && out[1].5 > out[2].5,
-        "v at 20 ms {:?}",
-        out.iter().map(|o| o.5).collect::<Vec<_>>()
-    );
+    assert!(rising(|o| -o.v20), "v at 20 ms {:?}", list(|o| o.v20));
     // The symmetric wedge slows between the momentum theories of Wagner (pile-up, the larger
     // added mass) and von Kármán.
     assert!(
-        out[0].5 > v_wagner && out[0].5 < v_karman,
+        out[0].v20 > v_wagner && out[0].v20 < v_karman,
         "v at 20 ms {} vs Wagner {v_wagner}, von Karman {v_karman}",
-        out[0].5
+        out[0].v20
     );
 }
 
