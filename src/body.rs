@@ -28,6 +28,11 @@
 use crate::math::{Real, Vector};
 use crate::particles::{Kind, Particles};
 
+/// Sides flatter than this (degrees above the horizontal) slam flat: the spray-root speed of
+/// [`RigidBody::wetting_speed`] is bounded at its value for this angle, and such a side keeps
+/// limiting the step while the body is in the water.
+pub const FLAT_SIDE_DEG: Real = 1.0;
+
 /// A degree of freedom of a rigid body in the plane.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Dof {
@@ -282,17 +287,21 @@ impl RigidBody {
             .iter()
             .position(|q| (*q - self.keel).norm2() == 0.0)
             .unwrap_or(0);
+        let tan_flat = FLAT_SIDE_DEG.to_radians().tan();
         let tan_min = [self.outline[(k + 1) % n], self.outline[(k + n - 1) % n]]
             .iter()
             .map(|q| (*q - self.keel).rotated(self.theta))
-            .filter(|d| depth < std::f64::consts::FRAC_2_PI * d.y)
-            .map(|d| (d.y / d.x.abs().max(Real::MIN_POSITIVE)).max(0.0))
+            .map(|d| (d, (d.y / d.x.abs().max(Real::MIN_POSITIVE)).max(0.0)))
+            // A side flatter than FLAT_SIDE_DEG slams rather than wets (Wagner's c is
+            // unbounded there): it always counts.
+            .filter(|&(d, tan)| tan < tan_flat || depth < std::f64::consts::FRAC_2_PI * d.y)
+            .map(|(_, tan)| tan)
             .fold(Real::MAX, Real::min);
         if tan_min == Real::MAX {
             return 0.0;
         }
         // A side at or below the horizontal would slam flat: bound the speed at a 1° side.
-        std::f64::consts::FRAC_PI_2 * v / tan_min.max(1.0f64.to_radians().tan())
+        std::f64::consts::FRAC_PI_2 * v / tan_min.max(tan_flat)
     }
 
     /// The keel in world coordinates.
@@ -470,6 +479,11 @@ mod tests {
         // Rising: no limit.
         b.v = Vector::new(0.0, 1.0);
         assert_eq!(b.wetting_speed(0.001, 0.01), 0.0);
+        // Rotated by another 10°, the left side lies flat: it keeps the (bounded) limit however
+        // deep the keel is.
+        b.v = Vector::new(0.0, -3.0);
+        b.theta = 10f64.to_radians();
+        assert!((b.wetting_speed(0.05, 0.01) - c(FLAT_SIDE_DEG)).abs() < 1e-6);
     }
 
     #[test]

@@ -69,28 +69,27 @@ fn free_fall_reaches_the_ideal_entry_velocity() {
     assert!((te - te0).abs() < dt);
 }
 
-/// The adaptive step ignores a body falling through air far from any fluid and follows it once
-/// it comes within reach: with a Courant target of 0.05 at l0 = 0.01 m a body faster than
-/// 1 m/s would ask for less than dt_max, which must happen only near the water.
+/// The adaptive step ignores a body moving through air far from any fluid and follows it while
+/// it is near fluid: with a Courant target of 0.05 at l0 = 0.01 m a body faster than 1 m/s asks
+/// for less than dt_max. Falling from 0.2 m, it must not shorten the step while more than 2 r_e
+/// above the water; towed sideways through the water at 2 m/s (no spray root then), it must.
 #[test]
-fn adaptive_step_follows_a_falling_body_only_near_the_water() {
+fn adaptive_step_follows_a_body_only_near_fluid() {
+    let courant = 0.05;
     let case = wedge("wedge-tilt0", 0.01, |c| {
         narrow(c);
-        let b = c.body.as_mut().unwrap();
-        b.drop_height = 0.2;
-        c.time.courant = 0.05;
+        c.body.as_mut().unwrap().drop_height = 0.2;
+        c.time.courant = courant;
     });
-    let (dt_max, l0, courant) = (case.time.dt_max, case.particles.l0, case.time.courant);
+    let (dt_max, l0) = (case.time.dt_max, case.particles.l0);
     let surface = case.surface_level();
     let re = case.particles.re * l0;
     let mut sim = Simulation::new(case);
-    let (mut far_fast, mut near_limited) = (0, 0);
+    let mut far_fast = 0;
     while sim.t_entry.is_none() {
         let body = &sim.bodies.list[0];
         let (gap, v) = (body.keel_world().y - surface, body.v.norm());
         let dt = sim.next_dt();
-        // Farther than twice r_e from the water, a body faster than courant·l0/dt_max does
-        // not shorten the step.
         if gap > 2.0 * re && v > courant * l0 / dt_max {
             assert_eq!(
                 dt, dt_max,
@@ -98,20 +97,35 @@ fn adaptive_step_follows_a_falling_body_only_near_the_water() {
             );
             far_fast += 1;
         }
-        // Within r_e, the body's speed (and its spray root) does.
-        if gap < re {
-            assert!(
-                dt <= courant * l0 / v + 1e-15,
-                "dt {dt} at gap {gap} m, v {v} m/s"
-            );
-            near_limited += 1;
-        }
+        sim.step().unwrap();
+    }
+    // Towed sideways at 2 m/s with the keel 0.05 m deep: the fluid ahead stays in contact.
+    let v_tow = 2.0;
+    let case = wedge("wedge-tilt0", 0.01, |c| {
+        narrow(c);
+        let b = c.body.as_mut().unwrap();
+        b.start = "rest".into();
+        b.drop_height = -0.05;
+        b.motion = "prescribed".into();
+        b.velocity = Some([v_tow, 0.0]);
+        c.time.courant = courant;
+    });
+    let mut sim = Simulation::new(case);
+    sim.step().unwrap();
+    let mut near = 0;
+    while sim.t < 0.01 {
+        let dt = sim.next_dt();
+        assert!(
+            dt <= courant * l0 / v_tow * (1.0 + 1e-12),
+            "dt {dt} with the body towed through the water"
+        );
+        near += 1;
         sim.step().unwrap();
     }
     println!(
-        "falling body: {far_fast} fast steps far from the water at dt_max, {near_limited} limited steps near it"
+        "body and step: {far_fast} fast steps in the air at dt_max, {near} towed steps at most courant l0 / v"
     );
-    assert!(far_fast > 10 && near_limited > 0);
+    assert!(far_fast > 10 && near > 10);
 }
 
 /// Constant-velocity entry at 3.13 m/s: vertical force per unit width against Wagner and

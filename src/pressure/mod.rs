@@ -273,6 +273,143 @@ fn pin_floating_groups(m: &mut Csr) -> usize {
 mod tests {
     use super::*;
 
+    /// Water at rest in a tank: the hydrostatic pressure P = ρ g (H − y) (the free surface at
+    /// H, wall particles on the floor half a spacing below the fluid) satisfies the assembled
+    /// rows of the floor's wall particles and of the fluid next to them exactly, and its
+    /// gradient there is exactly (0, −ρ g), because the dummy particles below the floor carry
+    /// its continuation. With the plain mirror P_dummy = P_i (head 0) the rows are off by
+    /// the order of ρ g l0 and the gradient by 1.7 % of ρ g (measured).
+    #[test]
+    fn hydrostatic_field_satisfies_the_wall_rows() {
+        use crate::boundary;
+        use crate::math::Vector;
+        use crate::particles::Particles;
+        let (l0, rho, g, h) = (0.01, 1000.0, 9.8, 0.2);
+        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+        let mut p = Particles::default();
+        boundary::add_block(&mut p, l0, [0.0, 0.3], [0.0, h], |_| false);
+        boundary::add_tank(&mut p, l0, r.re, 0.3, 0.3);
+        let nb = crate::neighbors::build(&p, &r).unwrap();
+        let exact: Vec<Real> = p.pos.iter().map(|q| rho * g * (h - q.y)).collect();
+        let dirichlet = vec![false; p.len()];
+        let source = vec![0.0; p.len()];
+        let floor_rows = |p: &Particles| {
+            (0..p.len())
+                .filter(|&i| {
+                    let q = p.pos[i];
+                    p.kind[i] != Kind::Dummy && q.x > 0.1 && q.x < 0.2 && q.y < 2.0 * l0
+                })
+                .collect::<Vec<_>>()
+        };
+        let rows = floor_rows(&p);
+        assert!(rows.iter().any(|&i| p.kind[i] == Kind::Wall) && rows.len() > 20);
+        let row_error = |head: Vector| {
+            let sys = assemble(&p.kind, &dirichlet, &nb, &r, &source, head, &exact);
+            let x: Vec<Real> = sys.particle_of.iter().map(|&i| exact[i as usize]).collect();
+            rows.iter()
+                .map(|&i| {
+                    let u = sys.unknown_of[i] as usize;
+                    (sys.matrix.row_dot(u, &x) - sys.rhs[u]).abs() / r.n0_lap
+                })
+                .fold(0.0, Real::max)
+        };
+        let head = Vector::new(0.0, -rho * g);
+        let e = row_error(head);
+        let e_mirror = row_error(Vector::ZERO);
+        assert!(e < 1e-9 * rho * g * h, "row residual {e} Pa");
+        assert!(
+            e_mirror > 0.1 * rho * g * l0,
+            "mirror row residual {e_mirror} Pa"
+        );
+        // The gradient of the fluid rows next to the floor.
+        let fluid: Vec<usize> = rows
+            .iter()
+            .copied()
+            .filter(|&i| p.kind[i] == Kind::Fluid)
+            .collect();
+        let grad_error = |head: Vector| {
+            let off = crate::operators::local_minimum(&nb, &exact, &p.kind);
+            let gr = crate::operators::gradient_offset(
+                &nb,
+                &r,
+                &exact,
+                Some((&p.kind, head)),
+                Some(&off),
+            );
+            fluid
+                .iter()
+                .map(|&i| (gr[i] - Vector::new(0.0, -rho * g)).norm())
+                .fold(0.0, Real::max)
+        };
+        let (ge, ge_mirror) = (grad_error(head), grad_error(Vector::ZERO));
+        assert!(ge < 1e-9 * rho * g, "gradient error {ge} Pa/m");
+        assert!(
+            ge_mirror > 0.01 * rho * g,
+            "mirror gradient error {ge_mirror} Pa/m"
+        );
+    }
+
+    /// A dummy whose hydrostatic continuation would be negative (beside or above a particle at
+    /// the free surface) carries zero pressure: in the PPE it is a zero-pressure neighbour (the
+    /// diagonal grows by its weight, the right-hand side does not change), in the gradient it
+    /// takes P = 0.
+    #[test]
+    fn dummies_above_the_surface_carry_zero_pressure() {
+        use crate::math::Vector;
+        use crate::particles::{NO_BODY, Particles};
+        let l0 = 0.01;
+        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+        let mut p = Particles::default();
+        p.push(Vector::new(0.0, 0.0), Kind::Fluid, NO_BODY);
+        p.push(Vector::new(l0, 0.0), Kind::Fluid, NO_BODY);
+        p.push(Vector::new(-l0, l0), Kind::Dummy, NO_BODY);
+        let nb = crate::neighbors::build(&p, &r).unwrap();
+        let head = Vector::new(0.0, -9800.0);
+        let dirichlet = [false, true, false];
+        let w_dummy = crate::kernel::weight(2f64.sqrt() * l0, r.re_lap);
+        let w_fluid = crate::kernel::weight(l0, r.re_lap);
+        // P_0 = 50 Pa < ρ g l0: the dummy, l0 higher, would be at −48 Pa.
+        let sys = assemble(
+            &p.kind,
+            &dirichlet,
+            &nb,
+            &r,
+            &[0.0; 3],
+            head,
+            &[50.0, 0.0, 0.0],
+        );
+        let (cols, vals) = sys.matrix.row(0);
+        let diag = vals[cols.iter().position(|&c| c == 0).unwrap()];
+        assert!((diag - (w_fluid + w_dummy)).abs() < 1e-12 * diag, "{diag}");
+        assert_eq!(sys.rhs[0], 0.0);
+        // P_0 = 200 Pa: the dummy is wet at 102 Pa; it moves W ρ g·r to the right-hand side.
+        let sys = assemble(
+            &p.kind,
+            &dirichlet,
+            &nb,
+            &r,
+            &[0.0; 3],
+            head,
+            &[200.0, 0.0, 0.0],
+        );
+        let (cols, vals) = sys.matrix.row(0);
+        let diag = vals[cols.iter().position(|&c| c == 0).unwrap()];
+        assert!((diag - w_fluid).abs() < 1e-12 * diag, "{diag}");
+        assert!(
+            (sys.rhs[0] - w_dummy * (-9800.0 * l0)).abs() < 1e-9,
+            "{}",
+            sys.rhs[0]
+        );
+        assert_eq!(
+            crate::operators::dummy_pressure(50.0, head, Vector::new(-l0, l0)),
+            0.0
+        );
+        assert!(
+            (crate::operators::dummy_pressure(200.0, head, Vector::new(-l0, l0)) - 102.0).abs()
+                < 1e-9
+        );
+    }
+
     #[test]
     fn floating_groups_are_pinned_once_each() {
         // Two groups: rows 0–1 touch a Dirichlet neighbour (row 0 strictly dominant); rows 2–3
