@@ -9,16 +9,19 @@
 //! hydrostatic gradient, P_j := max(P_i + ρ g·(r_j − r_i), 0) ([`dummy_pressure`]): the wall
 //! condition ∂P/∂n = ρ g·n of water at rest against a wall, and zero where that continuation
 //! reaches above the free surface (a dummy beside a surface particle is in air; a negative
-//! pressure there pulled surface particles into the wall). The paper is silent on dummy
-//! pressures. The
-//! plain mirror P_j := P_i (a zero normal gradient) is what many MPS codes use, but under gravity
-//! it is wrong by ρ g l0 per dummy layer: measured, it gave wall particles a pressure biased by
-//! about 0.45 ρ g l0 toward the fluid beside them (low on a floor, high under the flank of a
-//! wedge: +8 % on the buoyancy of a wedge held 10 l0 deep), and it left near-wall fluid out of
-//! hydrostatic balance. The acceleration of a moving wall is left out of the condition: its
-//! share ρ a l0 is below 1 % of the impact pressures it would correct. The rule needs no
-//! wall-to-dummy mapping, works unchanged for moving bodies, and keeps the pairwise form of
-//! eq. (3).
+//! pressure there pulled surface particles into the wall). The PPE chooses between the two
+//! branches with the previous step's P_i, to stay linear in the unknowns (`pressure`); the
+//! gradient applies the rule to the new pressure, so where a near-surface particle's pressure
+//! crosses ρ g·(r_i − r_j) within a step the two use different dummy pressures for it. The paper
+//! is silent on dummy pressures. The plain mirror P_j := P_i (a zero normal gradient) is what
+//! many MPS codes use, but under gravity it is wrong by ρ g l0 per dummy layer: measured, it
+//! biased wall pressures toward the fluid beside them (the floor of water at rest −0.22 ρ g l0,
+//! against +0.06 with this rule; the buoyancy of a wedge held 10 l0 deep +7.9 % over the first
+//! 0.1 s, against +5.1 %; docs/validation.md), and a hydrostatic field's gradient next to a
+//! floor comes out 1.7 % off, where this rule makes it exact (unit test in `pressure`). The
+//! acceleration of a moving wall is left out of the condition: its share ρ a l0 is below 1 % of
+//! the impact pressures it would correct. The rule needs no wall-to-dummy mapping, works
+//! unchanged for moving bodies, and keeps the pairwise form of eq. (3).
 
 use crate::kernel::Reference;
 use crate::math::{Real, Vector};

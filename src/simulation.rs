@@ -407,11 +407,11 @@ impl Simulation {
     }
 
     /// For each body, whether its speed must limit the time step: it has a wall particle with a
-    /// fluid neighbour (within r_e at the last step), or it moves fast enough to cover half of
-    /// r_e in one step of dt_max. A body falling through air farther than that from any fluid
-    /// cannot reach the fluid within the step, and its particles interact with nothing, so its
-    /// speed does not shorten the step (the free fall of the wedge presets: 689 → about 640
-    /// steps before entry).
+    /// fluid neighbour (in the neighbour lists of the last step, radius max(r_e, r_e,lap)), or it
+    /// moves fast enough to cover half of r_e in one step of dt_max. A body moving through air
+    /// farther than that from any fluid cannot reach the fluid within the step, and its
+    /// particles interact with nothing, so its speed does not shorten the step (the free fall
+    /// of case 1: 721 → 660 steps before entry).
     fn bodies_near_fluid(&self) -> Vec<bool> {
         let (p, nb) = (&self.particles, &self.stepper.nb);
         let reach = 0.5 * self.stepper.reference.re;
@@ -657,7 +657,7 @@ impl Simulation {
                 checkpoint_due = true;
             }
             // Checkpoints are taken only where the pressure preconditioner is rebuilt (at most
-            // `neighbors.reorder_every` − 1 steps later), so that a resumed run is identical.
+            // `PRECONDITIONER_EVERY` − 1 steps later), so that a resumed run is identical.
             let at_rebuild = self.stepper.rebuild_due();
             if (interrupted || checkpoint_due) && at_rebuild {
                 series.flush().map_err(io)?;

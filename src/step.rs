@@ -129,11 +129,6 @@ pub struct Stepper {
     pub steps: u64,
     /// PPE iterations summed over all steps.
     pub ppe_iterations_total: u64,
-    /// PPE iterations of the first solve after the last rebuild of the preconditioner (none
-    /// before the first solve).
-    fresh_iterations: Option<usize>,
-    /// PPE iterations of the last solve.
-    last_iterations: usize,
 }
 
 /// Builds the pressure solver named in the case.
@@ -146,44 +141,19 @@ pub fn make_solver(name: &str) -> Box<dyn PressureSolver> {
     }
 }
 
-/// Steps between the points where the pressure preconditioner may be rebuilt (the AMG
-/// hierarchy is built on the matrix of the step where it is rebuilt and reused, its finest
-/// level refreshed, as a fixed symmetric positive definite preconditioner for the following
-/// steps' matrices).
-///
-/// At each such point it is rebuilt only if the solves have slowed since the last rebuild, by
-/// at least [`REBUILD_GROWTH`] iterations; it is always rebuilt when particles are reordered
-/// (`neighbors.reorder_every`, 20 steps by default) and at least every
-/// [`PRECONDITIONER_KEEP_MAX`] steps. In a violent flow the matrix drifts and the
-/// hierarchy is rebuilt every 5 steps, the measured best there (BENCHMARKS.md); in water at rest
-/// (the air phase of a drop) it is kept for the 20 steps between reorderings. The schedule
-/// depends only on the state of the run, and checkpoints are taken only at rebuild steps, so
-/// that a resumed run, which starts with a fresh hierarchy, rebuilds exactly where an
-/// uninterrupted one does.
+/// Steps between rebuilds of the pressure preconditioner (the AMG hierarchy is built on the
+/// matrix of the step where it is rebuilt and reused, as a fixed symmetric positive definite
+/// preconditioner, for the following steps' matrices). The schedule depends only on the step
+/// number, and checkpoints are taken only at rebuild steps, so that a resumed run rebuilds
+/// exactly where an uninterrupted one does.
 pub const PRECONDITIONER_EVERY: u64 = 5;
 
-/// The longest a hierarchy is kept (steps); also the longest an interrupted run goes on before
-/// it reaches a rebuild step and can write its checkpoint.
-pub const PRECONDITIONER_KEEP_MAX: u64 = 20;
-
-/// Growth of the PPE iteration count over that of the first solve after a rebuild that makes
-/// the next rebuild point rebuild. A rebuild costs about ten iterations' worth of work at
-/// 125 000 particles (80 ms against 5.5–8 ms per iteration), so one extra iteration per step
-/// over 5 steps is cheaper than a rebuild, and two are about break-even.
-pub const REBUILD_GROWTH: usize = 2;
-
 impl Stepper {
-    /// Whether the pressure preconditioner is rebuilt at the coming step: at a reordering, every
-    /// [`PRECONDITIONER_KEEP_MAX`] steps, and at every [`PRECONDITIONER_EVERY`]-th step if there
-    /// is no hierarchy yet or the solves have slowed by [`REBUILD_GROWTH`] iterations since the
-    /// last rebuild.
+    /// Whether the pressure preconditioner is rebuilt at the coming step: every
+    /// [`PRECONDITIONER_EVERY`] steps and whenever particles are reordered.
     pub fn rebuild_due(&self) -> bool {
-        (self.reorder_every > 0 && self.steps % self.reorder_every as u64 == 0)
-            || self.steps % PRECONDITIONER_KEEP_MAX == 0
-            || (self.steps % PRECONDITIONER_EVERY == 0
-                && self
-                    .fresh_iterations
-                    .is_none_or(|b| self.last_iterations >= b + REBUILD_GROWTH))
+        self.steps % PRECONDITIONER_EVERY == 0
+            || (self.reorder_every > 0 && self.steps % self.reorder_every as u64 == 0)
     }
 
     /// A stepper for a checked case.
@@ -222,8 +192,6 @@ impl Stepper {
             timings: Timings::default(),
             steps: 0,
             ppe_iterations_total: 0,
-            fresh_iterations: None,
-            last_iterations: 0,
         }
     }
 
@@ -322,17 +290,12 @@ impl Stepper {
             })
             .collect();
         lap(&mut self.timings.assembly);
-        let rebuild = self.rebuild_due();
-        if rebuild {
+        if self.rebuild_due() {
             self.solver.invalidate();
         }
         let st = self
             .solver
             .solve(&sys.matrix, &sys.rhs, &mut x, self.tol, self.max_iter);
-        if rebuild || self.fresh_iterations.is_none() {
-            self.fresh_iterations = Some(st.iterations);
-        }
-        self.last_iterations = st.iterations;
         lap(&mut self.timings.solve);
 
         // 6. Scatter, Dirichlet values, negative pressures.

@@ -313,7 +313,9 @@ fn adaptive_time_step_follows_the_courant_target() {
     );
     assert!(hi <= 0.001 + 1e-15, "dt above dt_max: {hi}");
     // By 0.15 s the surge front runs at about 2.2 m/s (Martin & Moyce: dZ/dT ≈ 1.3 at
-    // T ≈ 1.7), for which the Courant target 0.2 asks dt ≈ 0.2 l0 / 2.2 m/s = 0.66 dt_max.
+    // T ≈ 1.7). The step follows the interior fluid behind the front (the front itself is free
+    // surface and left out), which moves at a similar speed: at 2 m/s the Courant target 0.2
+    // asks dt = 0.2 l0 / 2 m/s = 0.73 dt_max.
     assert!(lo < 0.75 * hi, "the step never adapted ({lo}..{hi})");
     assert!((sim.t - 0.15).abs() < 1e-12, "run ended at {}", sim.t);
     // No sliver of a step at the end: the last steps are at least about half the one before.
