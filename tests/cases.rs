@@ -223,7 +223,8 @@ fn results_are_identical_for_any_thread_count() {
 }
 
 /// A run resumed from a checkpoint gives a `series.csv` and frames identical to the bit to an
-/// uninterrupted run: the wedge case, whose state includes a moving body.
+/// uninterrupted run: the wedge case, whose state includes a moving body, with the preset's
+/// adaptive step (chosen from the state, so the resumed run must rebuild what it needs).
 #[test]
 fn resumed_run_matches_uninterrupted_run() {
     use mps::simulation::RunOptions;
@@ -233,21 +234,24 @@ fn resumed_run_matches_uninterrupted_run() {
         let mut c = Case::load("wedge-constant-velocity").unwrap();
         c.apply(&Overrides {
             l0: Some(0.02),
-            dt: Some(0.0005),
+            dt: None,
             end_time: Some(0.02),
         })
         .unwrap();
         c.time.output_interval = 0.005;
         c
     };
+    assert!(case().time.adaptive());
     let (a, b) = (tmp.join("a"), tmp.join("b"));
-    Simulation::new(case())
+    let steps = Simulation::new(case())
         .run(&RunOptions {
             out: a.clone(),
             ..Default::default()
         })
-        .unwrap();
-    // Same run with checkpoints every 15 steps: the last one is at step 30 of 40.
+        .unwrap()
+        .steps;
+    assert!(steps > 30 && steps % 15 != 0, "{steps} steps");
+    // Same run with checkpoints every 15 steps: the last one comes before the end.
     Simulation::new(case())
         .run(&RunOptions {
             out: b.clone(),
@@ -263,7 +267,7 @@ fn resumed_run_matches_uninterrupted_run() {
         ..Default::default()
     })
     .unwrap();
-    assert_eq!(sim.stepper.steps, 40);
+    assert_eq!(sim.stepper.steps, steps);
     let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
     assert!(
         read(&a, "series.csv") == read(&b, "series.csv"),
