@@ -26,7 +26,8 @@ pub struct Neighbors {
     pub dr: Vec<Vector>,
     /// W(|r_j − r_i|) with radius r_e (number density, gradient, divergence, surface).
     pub w: Vec<Real>,
-    /// W(|r_j − r_i|) with radius r_e,lap (Laplacian).
+    /// W(|r_j − r_i|) with radius r_e,lap (Laplacian); empty when r_e,lap = r_e, where it would
+    /// repeat `w` (read it through [`Neighbors::wl`]).
     pub wl: Vec<Real>,
 }
 
@@ -35,6 +36,16 @@ impl Neighbors {
     #[inline]
     pub fn range(&self, i: usize) -> std::ops::Range<usize> {
         self.offsets[i]..self.offsets[i + 1]
+    }
+
+    /// The Laplacian's weights of all pairs: `wl`, or `w` when both radii are the same.
+    #[inline]
+    pub fn wl(&self) -> &[Real] {
+        if self.wl.len() == self.w.len() {
+            &self.wl
+        } else {
+            &self.w
+        }
     }
 
     /// Total number of stored pairs.
@@ -188,7 +199,11 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
         j: vec![0; total],
         dr: vec![Vector::ZERO; total],
         w: vec![0.0; total],
-        wl: vec![0.0; total],
+        wl: if same_radius {
+            Vec::new()
+        } else {
+            vec![0.0; total]
+        },
     };
     // Cut the output arrays into one disjoint piece per chunk of particles.
     let mut pieces = Vec::with_capacity(n / CHUNK + 1);
@@ -202,7 +217,7 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
             let (a, ra) = std::mem::take(&mut js).split_at_mut(len);
             let (b, rb) = std::mem::take(&mut drs).split_at_mut(len);
             let (c, rc) = std::mem::take(&mut ws).split_at_mut(len);
-            let (d, rd) = std::mem::take(&mut wls).split_at_mut(len);
+            let (d, rd) = std::mem::take(&mut wls).split_at_mut(if same_radius { 0 } else { len });
             pieces.push((first..last, a, b, c, d));
             (js, drs, ws, wls) = (ra, rb, rc, rd);
             first = last;
@@ -226,7 +241,9 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
                         drs[k] = d;
                         let w = weight(r, re);
                         ws[k] = w;
-                        wls[k] = if same_radius { w } else { weight(r, rel) };
+                        if !same_radius {
+                            wls[k] = weight(r, rel);
+                        }
                         k += 1;
                     }
                 });

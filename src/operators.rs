@@ -113,11 +113,11 @@ pub fn density_asymmetry_divergence(
 /// Laplacian of a vector field, eq. (7) applied per component:
 /// ⟨∇²Φ⟩_i = (2D/(n⁰λ)) Σ_{j≠i} (Φ_j − Φ_i) W(|r_j − r_i|), with the Laplacian's radius.
 pub fn laplacian_vector(nb: &Neighbors, r: &Reference, phi: &[Vector]) -> Vec<Vector> {
-    let c = r.lap_coef();
+    let (c, wl) = (r.lap_coef(), nb.wl());
     per_particle(phi.len(), |i| {
         let mut s = Vector::ZERO;
         for k in nb.range(i) {
-            s += nb.wl[k] * (phi[nb.j[k] as usize] - phi[i]);
+            s += wl[k] * (phi[nb.j[k] as usize] - phi[i]);
         }
         c * s
     })
@@ -126,11 +126,11 @@ pub fn laplacian_vector(nb: &Neighbors, r: &Reference, phi: &[Vector]) -> Vec<Ve
 /// Laplacian of a scalar field, eq. (7):
 /// ⟨∇²φ⟩_i = (2D/(n⁰λ)) Σ_{j≠i} (φ_j − φ_i) W(|r_j − r_i|).
 pub fn laplacian(nb: &Neighbors, r: &Reference, phi: &[Real]) -> Vec<Real> {
-    let c = r.lap_coef();
+    let (c, wl) = (r.lap_coef(), nb.wl());
     per_particle(phi.len(), |i| {
         let mut s = 0.0;
         for k in nb.range(i) {
-            s += nb.wl[k] * (phi[nb.j[k] as usize] - phi[i]);
+            s += wl[k] * (phi[nb.j[k] as usize] - phi[i]);
         }
         c * s
     })

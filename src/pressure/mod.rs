@@ -86,6 +86,7 @@ pub fn assemble(
     // A neighbour enters row i when it is a fluid or wall particle with a non-zero weight; it
     // adds to the diagonal, and it has a column when it is itself an unknown.
     let enters = |j: usize, w: f64| w != 0.0 && kind[j] != Kind::Dummy;
+    let wl = nb.wl();
     // A dummy neighbour whose hydrostatic continuation P_i + ρ g·r_ij is non-negative.
     let wet = |pi: Real, h: Real| pi + h >= 0.0;
     // Pass 1: row lengths (the diagonal plus the unknown neighbours), in parallel.
@@ -101,7 +102,7 @@ pub fn assemble(
                 .range(i)
                 .filter(|&k| {
                     let j = nb.j[k] as usize;
-                    enters(j, nb.wl[k]) && free(j)
+                    enters(j, wl[k]) && free(j)
                 })
                 .count()
         })
@@ -151,7 +152,7 @@ pub fn assemble(
             let (mut diag, mut dummies) = (0.0, 0.0);
             for k in nb.range(i) {
                 let j = nb.j[k] as usize;
-                let w = nb.wl[k];
+                let w = wl[k];
                 if w != 0.0 && kind[j] == Kind::Dummy {
                     // A wet dummy: W_ij (P_i − P_j) = −W_ij ρ g·r_ij moves to the right; a dry
                     // one is a zero-pressure neighbour.
