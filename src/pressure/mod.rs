@@ -369,38 +369,28 @@ mod tests {
         let dirichlet = [false, true, false];
         let w_dummy = crate::kernel::weight(2f64.sqrt() * l0, r.re_lap);
         let w_fluid = crate::kernel::weight(l0, r.re_lap);
+        // Diagonal and right-hand side of particle 0's row for a previous pressure p0.
+        let row0 = |p0: Real| {
+            let sys = assemble(
+                &p.kind,
+                &dirichlet,
+                &nb,
+                &r,
+                &[0.0; 3],
+                head,
+                &[p0, 0.0, 0.0],
+            );
+            let (cols, vals) = sys.matrix.row(0);
+            (vals[cols.iter().position(|&c| c == 0).unwrap()], sys.rhs[0])
+        };
         // P_0 = 50 Pa < ρ g l0: the dummy, l0 higher, would be at −48 Pa.
-        let sys = assemble(
-            &p.kind,
-            &dirichlet,
-            &nb,
-            &r,
-            &[0.0; 3],
-            head,
-            &[50.0, 0.0, 0.0],
-        );
-        let (cols, vals) = sys.matrix.row(0);
-        let diag = vals[cols.iter().position(|&c| c == 0).unwrap()];
+        let (diag, rhs) = row0(50.0);
         assert!((diag - (w_fluid + w_dummy)).abs() < 1e-12 * diag, "{diag}");
-        assert_eq!(sys.rhs[0], 0.0);
+        assert_eq!(rhs, 0.0);
         // P_0 = 200 Pa: the dummy is wet at 102 Pa; it moves W ρ g·r to the right-hand side.
-        let sys = assemble(
-            &p.kind,
-            &dirichlet,
-            &nb,
-            &r,
-            &[0.0; 3],
-            head,
-            &[200.0, 0.0, 0.0],
-        );
-        let (cols, vals) = sys.matrix.row(0);
-        let diag = vals[cols.iter().position(|&c| c == 0).unwrap()];
+        let (diag, rhs) = row0(200.0);
         assert!((diag - w_fluid).abs() < 1e-12 * diag, "{diag}");
-        assert!(
-            (sys.rhs[0] - w_dummy * (-9800.0 * l0)).abs() < 1e-9,
-            "{}",
-            sys.rhs[0]
-        );
+        assert!((rhs - w_dummy * (-9800.0 * l0)).abs() < 1e-9, "{rhs}");
         assert_eq!(
             crate::operators::dummy_pressure(50.0, head, Vector::new(-l0, l0)),
             0.0
