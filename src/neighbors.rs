@@ -169,7 +169,8 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
     let n = particles.len();
     let rmax2 = rmax * rmax;
     let spos: Vec<Vector> = grid.sorted.par_iter().map(|&j| pos[j as usize]).collect();
-    // With r_e = r_e,lap (the paper's cases) both weights are the same number: computed once.
+    // With r_e = r_e,lap (the paper's cases) both weights are the same number: computed and
+    // stored once (see `Neighbors::wl`).
     let same_radius = re == rel;
     // A pair is kept when 0 < d² < r_max²: a coincident pair (d = 0) has no direction.
     let keep = |d2: Real| d2 < rmax2 && d2 > 0.0;
@@ -239,8 +240,7 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
                         let r = d2.sqrt();
                         js[k] = j;
                         drs[k] = d;
-                        let w = weight(r, re);
-                        ws[k] = w;
+                        ws[k] = weight(r, re);
                         if !same_radius {
                             wls[k] = weight(r, rel);
                         }

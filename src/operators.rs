@@ -236,6 +236,24 @@ mod tests {
         p
     }
 
+    /// An `n`×`n` lattice at l0 = 0.01 m jittered by `jitter`·l0, with r_e = r_e,lap = 2.1 l0
+    /// and its neighbour lists.
+    fn fixture(n: usize, jitter: Real) -> (Particles, Reference, Neighbors, Real) {
+        let l0 = 0.01;
+        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+        let p = lattice(n, l0, jitter);
+        let nb = neighbors::build(&p, &r).unwrap();
+        (p, r, nb, l0)
+    }
+
+    /// Φ = (2x + y, x − 4y), whose divergence is −2.
+    fn linear_field(p: &Particles) -> Vec<Vector> {
+        p.pos
+            .iter()
+            .map(|q| Vector::new(2.0 * q.x + q.y, q.x - 4.0 * q.y))
+            .collect()
+    }
+
     /// Particles at least `margin` spacings from the lattice edge (full support).
     fn interior(p: &Particles, n: usize, l0: Real, margin: Real) -> Vec<usize> {
         let lo = margin * l0;
@@ -250,10 +268,8 @@ mod tests {
 
     #[test]
     fn operators_exact_on_regular_lattice() {
-        let (n, l0) = (20, 0.01);
-        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
-        let p = lattice(n, l0, 0.0);
-        let nb = neighbors::build(&p, &r).unwrap();
+        let n = 20;
+        let (p, r, nb, l0) = fixture(n, 0.0);
         let inner = interior(&p, n, l0, 3.0);
         // Number density equals n0 with full support; asymmetry vanishes.
         let nd = number_density(&nb);
@@ -262,12 +278,7 @@ mod tests {
         let phi: Vec<Real> = p.pos.iter().map(|q| 3.0 * q.x - 2.0 * q.y + 5.0).collect();
         let g = gradient(&nb, &r, &phi, None);
         // Divergence of Φ = (2x + y, x − 4y) is −2.
-        let v: Vec<Vector> = p
-            .pos
-            .iter()
-            .map(|q| Vector::new(2.0 * q.x + q.y, q.x - 4.0 * q.y))
-            .collect();
-        let d = divergence(&nb, &r, &v);
+        let d = divergence(&nb, &r, &linear_field(&p));
         // Laplacian of φ = x² + 3y² is 8.
         let q2: Vec<Real> = p.pos.iter().map(|q| q.x * q.x + 3.0 * q.y * q.y).collect();
         let l = laplacian(&nb, &r, &q2);
@@ -287,17 +298,10 @@ mod tests {
         // eq. (3) and the Laplacian of eq. (7) are left out: neither is consistent on an
         // irregular arrangement (their zeroth- and first-order moments Σ r_ij W do not vanish),
         // which is a property of the paper's operators, not of this implementation.
-        let (n, l0) = (30, 0.01);
-        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
-        let p = lattice(n, l0, 0.1);
-        let nb = neighbors::build(&p, &r).unwrap();
+        let n = 30;
+        let (p, r, nb, l0) = fixture(n, 0.1);
         let inner = interior(&p, n, l0, 3.0);
-        let v: Vec<Vector> = p
-            .pos
-            .iter()
-            .map(|q| Vector::new(2.0 * q.x + q.y, q.x - 4.0 * q.y))
-            .collect();
-        let dv = divergence(&nb, &r, &v);
+        let dv = divergence(&nb, &r, &linear_field(&p));
         let rms = |e: &dyn Fn(usize) -> Real| {
             (inner.iter().map(|&i| e(i).powi(2)).sum::<Real>() / inner.len() as Real).sqrt()
         };
@@ -307,10 +311,7 @@ mod tests {
 
     #[test]
     fn fused_pass_equals_the_separate_operators() {
-        let (n, l0) = (25, 0.01);
-        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
-        let p = lattice(n, l0, 0.2);
-        let nb = neighbors::build(&p, &r).unwrap();
+        let (p, r, nb, _) = fixture(25, 0.2);
         let v: Vec<Vector> = p
             .pos
             .iter()
@@ -332,10 +333,8 @@ mod tests {
 
     #[test]
     fn flat_surface_particle_has_reference_asymmetry() {
-        let (n, l0) = (20, 0.01);
-        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
-        let p = lattice(n, l0, 0.0);
-        let nb = neighbors::build(&p, &r).unwrap();
+        let n = 20;
+        let (_, r, nb, _) = fixture(n, 0.0);
         let f = asymmetry(&nb, &r);
         // Middle of the top row: F points up with magnitude |F|⁰.
         let i = (n / 2) * n + (n - 1);
