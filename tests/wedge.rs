@@ -324,43 +324,78 @@ fn tilts_reproduce_the_papers_findings() {
     );
 }
 
-/// A wedge held immersed in still water feels its buoyancy: the vertical force, averaged over
-/// the second half of 1 s at rest, equals ρ g A with A the area of the wedge below the calm
-/// surface, within 2 %. This check FAILS at present and is not run by default: measured at
-/// l0 = 0.01 m with the keel 0.1 m deep, 196.0 N/m against ρ g A = 169.7 N/m (+15.5 %). Over
-/// the first 0.1 s the force is +5.1 % (a wall-pressure error of the order of l0); it then
-/// climbs with the spurious currents that still water develops (kinetic energy ~1 J/m after
-/// 1 s, the same without the body); see docs/validation.md. Run it with
-/// `cargo test --release -- --ignored` to check a fix.
-#[test]
-#[ignore = "fails: +15.5 % at l0 = 0.01 m (the force drifts up with spurious near-wall currents; see docs/validation.md)"]
-fn body_at_rest_feels_its_buoyancy() {
-    let depth = 0.1;
+/// Holds the wedge of the `wedge-tilt0` preset at rest in the narrowed water (1 m × 0.5 m) at
+/// l0 = 0.01 m with its keel `keel_depth` below the calm surface, gravity on, and returns the
+/// mean vertical fluid force over `t0..t1` (N/m) and ρ g A for the wedge's area A below the calm
+/// surface.
+fn held_wedge_force(keel_depth: f64, t0: f64, t1: f64) -> (f64, f64) {
     let case = wedge("wedge-tilt0", 0.01, |c| {
         narrow(c);
         let b = c.body.as_mut().unwrap();
         b.start = "rest".into();
-        b.drop_height = -depth;
+        b.drop_height = -keel_depth;
         b.motion = "prescribed".into();
         b.velocity = Some([0.0, 0.0]);
-        c.time.end = 1.0;
+        c.time.end = t1;
     });
     let (rho, g) = (case.physics.density, case.physics.gravity);
-    let beta = case.body.as_ref().unwrap().deadrise.to_radians();
-    let area = depth * depth / beta.tan();
+    let b = case.body.as_ref().unwrap();
+    let tan = b.deadrise.to_radians().tan();
+    // Below the deck (height h above the keel) the section is a triangle: d²/tan β below a
+    // depth d ≤ h, and all of it, B h / 2, deeper.
+    let h = 0.5 * b.breadth * tan;
+    let d = keel_depth.min(h);
+    let area = d * d / tan;
     let mut sim = Simulation::new(case);
     let (mut sum, mut n) = (0.0, 0);
-    while sim.t < 1.0 - 1e-9 {
+    while sim.t < t1 - 1e-9 {
         sim.step().unwrap();
-        if sim.t > 0.5 {
+        if sim.t > t0 {
             sum += sim.bodies.list[0].force.y;
             n += 1;
         }
     }
-    let f = sum / n as f64;
-    let f0 = rho * g * area;
+    (sum / n as f64, rho * g * area)
+}
+
+/// Archimedes: a wedge held at rest wholly under still water feels the weight of the water it
+/// displaces, ρ g A with A its whole section, within 2 %, with its deck 0.05, 0.10 and 0.15 m
+/// below the surface. The force is the mean over 0.05–0.5 s: the run starts from P = 0 on the
+/// lattice and the water needs the first 0.03 s to find its hydrostatic pressure (the force is
+/// zero for 10 ms, then overshoots), and 0.5 s is the length of a whole drop of the paper's
+/// cases (0.42 s). Single 0.05 s windows scatter by up to ±10 %. Later the spurious currents of
+/// still water grow (docs/validation.md): with the deck 0.1 m down the water leaves the wedge
+/// after 0.8 s.
+#[test]
+fn immersed_body_at_rest_feels_its_buoyancy() {
+    let b = Case::load("wedge-tilt0").unwrap().body.unwrap();
+    let h = 0.5 * b.breadth * b.deadrise.to_radians().tan();
+    for deck in [0.05, 0.10, 0.15] {
+        let (f, f0) = held_wedge_force(deck + h, 0.05, 0.5);
+        println!(
+            "buoyancy, deck {deck:.2} m under: mean force_y over 0.05-0.5 s {f:.2} N/m vs rho g A = {f0:.2} N/m ({:+.2}%)",
+            100.0 * (f - f0) / f0
+        );
+        assert!(
+            (f - f0).abs() < 0.02 * f0,
+            "deck {deck}: buoyancy {f} vs {f0}"
+        );
+    }
+}
+
+/// A floating wedge, keel 0.1 m below the calm surface, feels ρ g A with A its area below the
+/// calm surface, within 2 %, over 0.5–1 s. This check FAILS at present and is not run by
+/// default: measured 196.0 N/m against ρ g A = 169.7 N/m (+15.5 %). Unlike a wholly immersed
+/// body, a floating one feels any error in the level of the pressure: over 0.5–1 s the water's
+/// pressure stands 40 Pa (0.4 ρ g l0) above ρ g (H − y) everywhere and the wedge's wall particles
+/// 30 Pa more, errors of the order of l0 (docs/validation.md). Run it with
+/// `cargo test --release -- --ignored` to check a fix.
+#[test]
+#[ignore = "fails: +15.5 % at l0 = 0.01 m (pressure level errors of order l0 at the waterline; see docs/validation.md)"]
+fn floating_body_at_rest_feels_its_buoyancy() {
+    let (f, f0) = held_wedge_force(0.1, 0.5, 1.0);
     println!(
-        "buoyancy: mean force_y over 0.5-1 s {f:.2} N/m vs rho g A = {f0:.2} N/m ({:+.2}%)",
+        "buoyancy, floating: mean force_y over 0.5-1 s {f:.2} N/m vs rho g A = {f0:.2} N/m ({:+.2}%)",
         100.0 * (f - f0) / f0
     );
     assert!((f - f0).abs() < 0.02 * f0, "buoyancy {f} vs {f0}");
