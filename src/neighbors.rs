@@ -161,6 +161,29 @@ impl CellGrid {
 /// grid keeps a copy of the positions in cell order, so the inner loop reads memory
 /// contiguously whatever the particle order.
 pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, String> {
+    let mut nb = Neighbors::default();
+    build_into(particles, reference, &mut nb)?;
+    Ok(nb)
+}
+
+/// Gives `v` the length `len`, keeping its storage and its old contents: the caller overwrites
+/// every entry. Only growth beyond the old length is filled (with the default value).
+fn fit<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
+    if v.len() >= len {
+        v.truncate(len);
+    } else {
+        v.resize(len, T::default());
+    }
+}
+
+/// [`build`] into the arrays of `nb`, which are reused: a time step's lists have nearly the
+/// length of the previous step's, so after the first step the pair arrays are neither
+/// allocated nor cleared (about 46 MB per step at 125 000 particles), only overwritten.
+pub fn build_into(
+    particles: &Particles,
+    reference: &Reference,
+    nb: &mut Neighbors,
+) -> Result<(), String> {
     let (re, rel) = (reference.re, reference.re_lap);
     let rmax = re.max(rel);
     let grid = CellGrid::build(&particles.pos, rmax)?;
@@ -189,23 +212,18 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
             c
         })
         .collect();
-    let mut offsets = Vec::with_capacity(n + 1);
+    let offsets = &mut nb.offsets;
+    offsets.clear();
+    offsets.reserve(n + 1);
     offsets.push(0usize);
     for c in &counts {
         offsets.push(offsets.last().unwrap() + c);
     }
     let total = offsets[n];
-    let mut nb = Neighbors {
-        offsets,
-        j: vec![0; total],
-        dr: vec![Vector::ZERO; total],
-        w: vec![0.0; total],
-        wl: if same_radius {
-            Vec::new()
-        } else {
-            vec![0.0; total]
-        },
-    };
+    fit(&mut nb.j, total);
+    fit(&mut nb.dr, total);
+    fit(&mut nb.w, total);
+    fit(&mut nb.wl, if same_radius { 0 } else { total });
     // Cut the output arrays into one disjoint piece per chunk of particles.
     let mut pieces = Vec::with_capacity(n / CHUNK + 1);
     {
@@ -249,7 +267,7 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
                 });
             }
         });
-    Ok(nb)
+    Ok(())
 }
 
 /// A permutation that lists particles cell by cell (row-major cells), for memory locality:
@@ -278,9 +296,20 @@ mod tests {
             let y = (s >> 11) as f64 / (1u64 << 53) as f64;
             p.push(Vector::new(x, 0.5 * y), Kind::Fluid, NO_BODY);
         }
+        // And a lattice whose points lie on cell edges (cells of r_max = 0.03 m, points every
+        // r_max/2) and at exactly r_max from each other.
+        for a in 0..40 {
+            for b in 0..20 {
+                p.push(
+                    Vector::new(0.2 + 0.015 * a as f64, 0.1 + 0.015 * b as f64),
+                    Kind::Fluid,
+                    NO_BODY,
+                );
+            }
+        }
         let r = Reference::new(0.01, 0.021, 0.03);
         let nb = build(&p, &r).unwrap();
-        for i in (0..p.len()).step_by(37) {
+        for i in 0..p.len() {
             let mut want: Vec<u32> = (0..p.len() as u32)
                 .filter(|&j| j as usize != i && (p.pos[j as usize] - p.pos[i]).norm() < 0.03)
                 .collect();

@@ -112,6 +112,8 @@ pub struct Stepper {
     pub nb: Neighbors,
     /// The positions r* at which `nb` was built (kept so a checkpoint can rebuild `nb`).
     pub pos_star: Vec<Vector>,
+    /// The PPE of the last step; its arrays are reused by the next one.
+    system: pressure::PressureSystem,
     solver: Box<dyn PressureSolver>,
     gravity: Vector,
     rho: Real,
@@ -169,6 +171,7 @@ impl Stepper {
                 contact_distance: case.surface.contact_distance * l0,
             },
             nb: Neighbors::default(),
+            system: pressure::PressureSystem::default(),
             pos_star: Vec::new(),
             solver: make_solver(&case.pressure.solver),
             gravity: Vector::new(0.0, -case.physics.gravity),
@@ -242,7 +245,7 @@ impl Stepper {
             let perm = neighbors::cell_order(p, r.re.max(r.re_lap))?;
             p.permute(&perm);
         }
-        self.nb = neighbors::build(p, &r)?;
+        neighbors::build_into(p, &r, &mut self.nb)?;
         self.pos_star.clone_from(&p.pos);
         let nb = &self.nb;
         lap(&mut self.timings.neighbors);
@@ -277,7 +280,17 @@ impl Stepper {
         // 5. Assemble and solve the PPE, warm-started from the previous pressure. Dummy
         //    particles take the hydrostatic continuation of their neighbour's pressure.
         let head = self.rho * self.gravity;
-        let sys = pressure::assemble(&p.kind, &dirichlet, nb, &r, &source, head, &p.p);
+        pressure::assemble_into(
+            &p.kind,
+            &dirichlet,
+            nb,
+            &r,
+            &source,
+            head,
+            &p.p,
+            &mut self.system,
+        );
+        let sys = &self.system;
         let mut x: Vec<Real> = sys
             .particle_of
             .iter()

@@ -67,15 +67,55 @@ pub fn assemble(
     head: Vector,
     p_prev: &[Real],
 ) -> PressureSystem {
+    let mut sys = PressureSystem::default();
+    assemble_into(kind, dirichlet, nb, r, source, head, p_prev, &mut sys);
+    sys
+}
+
+/// Gives `v` the length `len`, keeping its storage and its old contents: the caller overwrites
+/// every entry. Only growth beyond the old length is filled (with the default value).
+fn fit<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
+    if v.len() >= len {
+        v.truncate(len);
+    } else {
+        v.resize(len, T::default());
+    }
+}
+
+/// [`assemble`] into the arrays of `sys`, which are reused from step to step: the system's
+/// size is the number of fluid and wall particles and its number of entries changes little,
+/// so after the first step the matrix is neither allocated nor cleared, only overwritten.
+#[allow(clippy::too_many_arguments)]
+pub fn assemble_into(
+    kind: &[Kind],
+    dirichlet: &[bool],
+    nb: &Neighbors,
+    r: &Reference,
+    source: &[Real],
+    head: Vector,
+    p_prev: &[Real],
+    sys: &mut PressureSystem,
+) {
     let np = kind.len();
-    let mut unknown_of = vec![NOT_UNKNOWN; np];
-    let mut particle_of = Vec::new();
-    for i in 0..np {
-        if kind[i] != Kind::Dummy {
-            unknown_of[i] = particle_of.len() as u32;
+    let PressureSystem {
+        matrix: m,
+        rhs,
+        unknown_of,
+        particle_of,
+        pinned,
+    } = sys;
+    unknown_of.clear();
+    unknown_of.reserve(np);
+    particle_of.clear();
+    for (i, k) in kind.iter().enumerate() {
+        if *k == Kind::Dummy {
+            unknown_of.push(NOT_UNKNOWN);
+        } else {
+            unknown_of.push(particle_of.len() as u32);
             particle_of.push(i as u32);
         }
     }
+    let (unknown_of, particle_of) = (&*unknown_of, &*particle_of);
     // A Dirichlet particle keeps its row, as the identity row d·P_i = 0 (d = n⁰ of the
     // Laplacian's kernel, the size of a full row's diagonal), and has no column in other rows:
     // the system then has one row per fluid or wall particle whatever the free surface does,
@@ -107,14 +147,18 @@ pub fn assemble(
                 .count()
         })
         .collect();
-    let mut m = Csr::with_capacity(n, n, 0);
+    m.nrows = n;
+    m.ncols = n;
+    m.indptr.clear();
+    m.indptr.reserve(n + 1);
+    m.indptr.push(0);
     for l in &lens {
         m.indptr.push(m.indptr.last().unwrap() + l);
     }
     let nnz = m.indptr[n];
-    m.indices = vec![0; nnz];
-    m.values = vec![0.0; nnz];
-    let mut rhs: Vec<Real> = vec![0.0; n];
+    fit(&mut m.indices, nnz);
+    fit(&mut m.values, nnz);
+    fit(rhs, n);
     // Pass 2: fill each chunk of rows (matrix and right-hand side) in its own disjoint piece of
     // the arrays, in parallel; columns sorted within the row (neighbour lists are nearly sorted
     // already, as particles are kept in cell order).
@@ -146,6 +190,7 @@ pub fn assemble(
             if !free(i) {
                 cols[at] = row as u32;
                 vals[at] = r.n0_lap;
+                rhs[row - first] = 0.0;
                 continue;
             }
             entries.clear();
@@ -180,14 +225,7 @@ pub fn assemble(
             }
         }
     });
-    let pinned = pin_floating_groups(&mut m);
-    PressureSystem {
-        matrix: m,
-        rhs,
-        unknown_of,
-        particle_of,
-        pinned,
-    }
+    *pinned = pin_floating_groups(m);
 }
 
 /// Finds connected groups of unknowns whose rows are all exactly balanced (no Dirichlet

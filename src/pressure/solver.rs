@@ -115,6 +115,9 @@ pub struct Cg {
     pub precond: PrecondKind,
     /// The kept preconditioner and the matrix size it was built for.
     pub kept: Option<(usize, Box<dyn Preconditioner>)>,
+    /// Work vectors r, z, q, p, kept from solve to solve: allocating 4 vectors of 1 MB per
+    /// solve costs fresh pages (page faults) every time step.
+    work: [Vec<f64>; 4],
 }
 
 impl Cg {
@@ -123,6 +126,7 @@ impl Cg {
         Cg {
             precond,
             kept: None,
+            work: Default::default(),
         }
     }
 }
@@ -145,27 +149,28 @@ impl PressureSolver for Cg {
             return SolveStats::EXACT;
         };
         let m = preconditioner(&mut self.kept, self.precond, a);
-        let mut r = vec![0.0; n];
-        let mut rn = residual(a, b, x, &mut r);
-        let mut z = vec![0.0; n];
-        let mut q = vec![0.0; n];
-        m.apply(&r, &mut z);
-        let mut p = z.clone();
-        let mut rz = dot(&r, &z);
+        let [r, z, q, p] = &mut self.work;
+        for v in [&mut *r, &mut *z, &mut *q, &mut *p] {
+            v.resize(n, 0.0);
+        }
+        let mut rn = residual(a, b, x, r);
+        m.apply(r, z);
+        p.copy_from_slice(z);
+        let mut rz = dot(r, z);
         let mut it = 0;
         while rn / bnorm > tol && it < max_iter {
-            let pq = a.matvec_dot(&p, &mut q);
+            let pq = a.matvec_dot(p, q);
             if pq <= 0.0 || !pq.is_finite() {
                 break;
             }
             let alpha = rz / pq;
-            rn = update_solution(alpha, &p, &q, x, &mut r);
+            rn = update_solution(alpha, p, q, x, r);
             it += 1;
             if rn / bnorm <= tol {
                 break;
             }
-            m.apply(&r, &mut z);
-            let rz_new = dot(&r, &z);
+            m.apply(r, z);
+            let rz_new = dot(r, z);
             let beta = rz_new / rz;
             rz = rz_new;
             p.par_chunks_mut(ROW_CHUNK)
@@ -177,7 +182,7 @@ impl PressureSolver for Cg {
                 });
         }
         // Report the true residual, not the recurrence's.
-        let res = residual(a, b, x, &mut r) / bnorm;
+        let res = residual(a, b, x, r) / bnorm;
         SolveStats {
             iterations: it,
             residual: res,
