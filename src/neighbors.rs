@@ -166,16 +166,6 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
     Ok(nb)
 }
 
-/// Gives `v` the length `len`, keeping its storage and its old contents: the caller overwrites
-/// every entry. Only growth beyond the old length is filled (with the default value).
-fn fit<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
-    if v.len() >= len {
-        v.truncate(len);
-    } else {
-        v.resize(len, T::default());
-    }
-}
-
 /// [`build`] into the arrays of `nb`, which are reused: a time step's lists have nearly the
 /// length of the previous step's, so after the first step the pair arrays are neither
 /// allocated nor cleared (about 46 MB per step at 125 000 particles), only overwritten.
@@ -220,10 +210,11 @@ pub fn build_into(
         offsets.push(offsets.last().unwrap() + c);
     }
     let total = offsets[n];
-    fit(&mut nb.j, total);
-    fit(&mut nb.dr, total);
-    fit(&mut nb.w, total);
-    fit(&mut nb.wl, if same_radius { 0 } else { total });
+    // `resize` keeps the old contents and fills only what grows: every entry is overwritten.
+    nb.j.resize(total, 0);
+    nb.dr.resize(total, Vector::ZERO);
+    nb.w.resize(total, 0.0);
+    nb.wl.resize(if same_radius { 0 } else { total }, 0.0);
     // Cut the output arrays into one disjoint piece per chunk of particles.
     let mut pieces = Vec::with_capacity(n / CHUNK + 1);
     {

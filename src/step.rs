@@ -280,7 +280,7 @@ impl Stepper {
         // 5. Assemble and solve the PPE, warm-started from the previous pressure. Dummy
         //    particles take the hydrostatic continuation of their neighbour's pressure.
         let head = self.rho * self.gravity;
-        pressure::assemble_into(
+        pressure::assemble(
             &p.kind,
             &dirichlet,
             nb,

@@ -55,38 +55,14 @@ pub struct PressureSystem {
     pub pinned: usize,
 }
 
-/// Assembles the PPE from the neighbour lists at r*. `source[i]` is the right-hand side of
-/// eq. (9) for particle i; `dirichlet[i]` marks particles with P = 0; `head` = ρ g and the
-/// previous pressure `p_prev` set the pressure of dummy neighbours.
-pub fn assemble(
-    kind: &[Kind],
-    dirichlet: &[bool],
-    nb: &Neighbors,
-    r: &Reference,
-    source: &[Real],
-    head: Vector,
-    p_prev: &[Real],
-) -> PressureSystem {
-    let mut sys = PressureSystem::default();
-    assemble_into(kind, dirichlet, nb, r, source, head, p_prev, &mut sys);
-    sys
-}
-
-/// Gives `v` the length `len`, keeping its storage and its old contents: the caller overwrites
-/// every entry. Only growth beyond the old length is filled (with the default value).
-fn fit<T: Clone + Default>(v: &mut Vec<T>, len: usize) {
-    if v.len() >= len {
-        v.truncate(len);
-    } else {
-        v.resize(len, T::default());
-    }
-}
-
-/// [`assemble`] into the arrays of `sys`, which are reused from step to step: the system's
-/// size is the number of fluid and wall particles and its number of entries changes little,
-/// so after the first step the matrix is neither allocated nor cleared, only overwritten.
+/// Assembles the PPE from the neighbour lists at r* into `sys`. `source[i]` is the right-hand
+/// side of eq. (9) for particle i; `dirichlet[i]` marks particles with P = 0; `head` = ρ g and
+/// the previous pressure `p_prev` set the pressure of dummy neighbours. The arrays of `sys` are
+/// reused from step to step: the system's size is the number of fluid and wall particles and
+/// its number of entries changes little, so after the first step the matrix is neither
+/// allocated nor cleared, only overwritten (`Vec::resize` fills only what grows).
 #[allow(clippy::too_many_arguments)]
-pub fn assemble_into(
+pub fn assemble(
     kind: &[Kind],
     dirichlet: &[bool],
     nb: &Neighbors,
@@ -156,9 +132,9 @@ pub fn assemble_into(
         m.indptr.push(m.indptr.last().unwrap() + l);
     }
     let nnz = m.indptr[n];
-    fit(&mut m.indices, nnz);
-    fit(&mut m.values, nnz);
-    fit(rhs, n);
+    m.indices.resize(nnz, 0);
+    m.values.resize(nnz, 0.0);
+    rhs.resize(n, 0.0);
     // Pass 2: fill each chunk of rows (matrix and right-hand side) in its own disjoint piece of
     // the arrays, in parallel; columns sorted within the row (neighbour lists are nearly sorted
     // already, as particles are kept in cell order).
@@ -343,7 +319,10 @@ mod tests {
         let rows = floor_rows(&p);
         assert!(rows.iter().any(|&i| p.kind[i] == Kind::Wall) && rows.len() > 20);
         let row_error = |head: Vector| {
-            let sys = assemble(&p.kind, &dirichlet, &nb, &r, &source, head, &exact);
+            let mut sys = PressureSystem::default();
+            assemble(
+                &p.kind, &dirichlet, &nb, &r, &source, head, &exact, &mut sys,
+            );
             let x: Vec<Real> = sys.particle_of.iter().map(|&i| exact[i as usize]).collect();
             rows.iter()
                 .map(|&i| {
@@ -409,7 +388,8 @@ mod tests {
         let w_fluid = crate::kernel::weight(l0, r.re_lap);
         // Diagonal and right-hand side of particle 0's row for a previous pressure p0.
         let row0 = |p0: Real| {
-            let sys = assemble(
+            let mut sys = PressureSystem::default();
+            assemble(
                 &p.kind,
                 &dirichlet,
                 &nb,
@@ -417,6 +397,7 @@ mod tests {
                 &[0.0; 3],
                 head,
                 &[p0, 0.0, 0.0],
+                &mut sys,
             );
             let (cols, vals) = sys.matrix.row(0);
             (vals[cols.iter().position(|&c| c == 0).unwrap()], sys.rhs[0])
