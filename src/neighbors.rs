@@ -4,8 +4,10 @@
 //! lie in its own cell and the eight around it. Building the list is O(N): a counting sort of
 //! particles by cell, then one parallel pass per particle over nine cells. The result is a
 //! compressed list (CSR): particle `i`'s neighbours are `offsets[i]..offsets[i+1]`, and for each
-//! pair the offset vector r_j − r_i and both kernel weights are stored once, so the operators
-//! never recompute them. Dummy particles get empty lists: no equation is solved for them.
+//! pair the kernel weights are stored once, so the operators never recompute them. The offset
+//! r_j − r_i is recomputed from the positions the lists were built at ([`Neighbors::d`]), so the
+//! lists serve those positions only (r* within a step). Dummy particles get empty lists: no
+//! equation is solved for them.
 
 use crate::kernel::{Reference, weight};
 use crate::math::{Real, Vector};
@@ -22,8 +24,6 @@ pub struct Neighbors {
     pub offsets: Vec<usize>,
     /// Neighbour index j of each pair.
     pub j: Vec<u32>,
-    /// r_j − r_i of each pair.
-    pub dr: Vec<Vector>,
     /// W(|r_j − r_i|) with radius r_e (number density, gradient, divergence, surface).
     pub w: Vec<Real>,
     /// W(|r_j − r_i|) with radius r_e,lap (Laplacian); empty when r_e,lap = r_e, where it would
@@ -32,6 +32,15 @@ pub struct Neighbors {
 }
 
 impl Neighbors {
+    /// The offset r_j − r_i of pair `k` of particle `i`, from the positions `pos` the lists were
+    /// built at. It is not stored: recomputed from `pos` it has the same bits as in the build,
+    /// and reading two positions that are mostly in cache (particles are kept in cell order)
+    /// costs less than streaming 16 bytes per pair.
+    #[inline]
+    pub fn d(&self, pos: &[Vector], i: usize, k: usize) -> Vector {
+        pos[self.j[k] as usize] - pos[i]
+    }
+
     /// The pair range of particle `i`.
     #[inline]
     pub fn range(&self, i: usize) -> std::ops::Range<usize> {
@@ -212,52 +221,46 @@ pub fn build_into(
     let total = offsets[n];
     // `resize` keeps the old contents and fills only what grows: every entry is overwritten.
     nb.j.resize(total, 0);
-    nb.dr.resize(total, Vector::ZERO);
     nb.w.resize(total, 0.0);
     nb.wl.resize(if same_radius { 0 } else { total }, 0.0);
     // Cut the output arrays into one disjoint piece per chunk of particles.
     let mut pieces = Vec::with_capacity(n / CHUNK + 1);
     {
-        let (mut js, mut drs, mut ws, mut wls) =
-            (&mut nb.j[..], &mut nb.dr[..], &mut nb.w[..], &mut nb.wl[..]);
+        let (mut js, mut ws, mut wls) = (&mut nb.j[..], &mut nb.w[..], &mut nb.wl[..]);
         let mut first = 0;
         while first < n {
             let last = (first + CHUNK).min(n);
             let len = nb.offsets[last] - nb.offsets[first];
             let (a, ra) = std::mem::take(&mut js).split_at_mut(len);
-            let (b, rb) = std::mem::take(&mut drs).split_at_mut(len);
             let (c, rc) = std::mem::take(&mut ws).split_at_mut(len);
             let (d, rd) = std::mem::take(&mut wls).split_at_mut(if same_radius { 0 } else { len });
-            pieces.push((first..last, a, b, c, d));
-            (js, drs, ws, wls) = (ra, rb, rc, rd);
+            pieces.push((first..last, a, c, d));
+            (js, ws, wls) = (ra, rc, rd);
             first = last;
         }
     }
-    pieces
-        .into_par_iter()
-        .for_each(|(range, js, drs, ws, wls)| {
-            let mut k = 0;
-            for i in range {
-                if kind[i] == Kind::Dummy {
-                    continue;
-                }
-                let pi = pos[i];
-                grid.for_each_near(pi, &spos, |j, pj| {
-                    let d = pj - pi;
-                    let d2 = d.norm2();
-                    if keep(d2) {
-                        let r = d2.sqrt();
-                        js[k] = j;
-                        drs[k] = d;
-                        ws[k] = weight(r, re);
-                        if !same_radius {
-                            wls[k] = weight(r, rel);
-                        }
-                        k += 1;
-                    }
-                });
+    pieces.into_par_iter().for_each(|(range, js, ws, wls)| {
+        let mut k = 0;
+        for i in range {
+            if kind[i] == Kind::Dummy {
+                continue;
             }
-        });
+            let pi = pos[i];
+            grid.for_each_near(pi, &spos, |j, pj| {
+                let d = pj - pi;
+                let d2 = d.norm2();
+                if keep(d2) {
+                    let r = d2.sqrt();
+                    js[k] = j;
+                    ws[k] = weight(r, re);
+                    if !same_radius {
+                        wls[k] = weight(r, rel);
+                    }
+                    k += 1;
+                }
+            });
+        }
+    });
     Ok(())
 }
 

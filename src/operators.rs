@@ -52,12 +52,12 @@ pub fn number_density(nb: &Neighbors) -> Vec<Real> {
 
 /// The asymmetry vector of free-surface detection, eq. (10):
 /// ⟨F⟩_i = (D/n⁰) Σ_{j≠i} (r_i − r_j)/|r_i − r_j| · W(r_ij). It points out of the fluid.
-pub fn asymmetry(nb: &Neighbors, r: &Reference) -> Vec<Vector> {
+pub fn asymmetry(nb: &Neighbors, r: &Reference, pos: &[Vector]) -> Vec<Vector> {
     let c = r.grad_coef();
     per_particle(nb.offsets.len() - 1, |i| {
         let mut f = Vector::ZERO;
         for k in nb.range(i) {
-            let d = nb.dr[k];
+            let d = nb.d(pos, i, k);
             f -= (nb.w[k] / d.norm()) * d;
         }
         c * f
@@ -66,12 +66,12 @@ pub fn asymmetry(nb: &Neighbors, r: &Reference) -> Vec<Vector> {
 
 /// Divergence of a vector field, eq. (6):
 /// ⟨∇·Φ⟩_i = (D/n⁰) Σ_{j≠i} (Φ_j − Φ_i)·(r_j − r_i)/|r_j − r_i|² · W(|r_j − r_i|).
-pub fn divergence(nb: &Neighbors, r: &Reference, phi: &[Vector]) -> Vec<Real> {
+pub fn divergence(nb: &Neighbors, r: &Reference, pos: &[Vector], phi: &[Vector]) -> Vec<Real> {
     let c = r.grad_coef();
     per_particle(phi.len(), |i| {
         let mut s = 0.0;
         for k in nb.range(i) {
-            let d = nb.dr[k];
+            let d = nb.d(pos, i, k);
             s += (phi[nb.j[k] as usize] - phi[i]).dot(d) / d.norm2() * nb.w[k];
         }
         c * s
@@ -85,6 +85,7 @@ pub fn divergence(nb: &Neighbors, r: &Reference, phi: &[Vector]) -> Vec<Real> {
 pub fn density_asymmetry_divergence(
     nb: &Neighbors,
     r: &Reference,
+    pos: &[Vector],
     phi: &[Vector],
 ) -> (Vec<Real>, Vec<Vector>, Vec<Real>) {
     let c = r.grad_coef();
@@ -97,7 +98,7 @@ pub fn density_asymmetry_divergence(
         .for_each(|(i, (ni, fi, di))| {
             let (mut sn, mut sf, mut sd) = (0.0, Vector::ZERO, 0.0);
             for k in nb.range(i) {
-                let (d, w) = (nb.dr[k], nb.w[k]);
+                let (d, w) = (nb.d(pos, i, k), nb.w[k]);
                 let d2 = d.norm2();
                 sn += w;
                 sf -= (w / d2.sqrt()) * d;
@@ -148,10 +149,11 @@ pub fn laplacian(nb: &Neighbors, r: &Reference, phi: &[Real]) -> Vec<Real> {
 pub fn gradient(
     nb: &Neighbors,
     r: &Reference,
+    pos: &[Vector],
     phi: &[Real],
     dummies: Option<(&[Kind], Vector)>,
 ) -> Vec<Vector> {
-    gradient_offset(nb, r, phi, dummies, None)
+    gradient_offset(nb, r, pos, phi, dummies, None)
 }
 
 /// Pairs closer than this many l0 use this distance in the 1/|r_ij|² of the gradient.
@@ -188,6 +190,7 @@ pub fn local_minimum(nb: &Neighbors, phi: &[Real], kind: &[Kind]) -> Vec<Real> {
 pub fn gradient_offset(
     nb: &Neighbors,
     r: &Reference,
+    pos: &[Vector],
     phi: &[Real],
     dummies: Option<(&[Kind], Vector)>,
     offset: Option<&[Real]>,
@@ -199,7 +202,7 @@ pub fn gradient_offset(
         let base = phi[i] - offset.map_or(0.0, |o| 2.0 * o[i]);
         for k in nb.range(i) {
             let j = nb.j[k] as usize;
-            let d = nb.dr[k];
+            let d = nb.d(pos, i, k);
             let pj = match dummies {
                 Some((kind, head)) if kind[j] == Kind::Dummy => dummy_pressure(phi[i], head, d),
                 _ => phi[j],
@@ -273,12 +276,12 @@ mod tests {
         let inner = interior(&p, n, l0, 3.0);
         // Number density equals n0 with full support; asymmetry vanishes.
         let nd = number_density(&nb);
-        let f = asymmetry(&nb, &r);
+        let f = asymmetry(&nb, &r, &p.pos);
         // Gradient of φ = 3x − 2y + 5 is (3, −2).
         let phi: Vec<Real> = p.pos.iter().map(|q| 3.0 * q.x - 2.0 * q.y + 5.0).collect();
-        let g = gradient(&nb, &r, &phi, None);
+        let g = gradient(&nb, &r, &p.pos, &phi, None);
         // Divergence of Φ = (2x + y, x − 4y) is −2.
-        let d = divergence(&nb, &r, &linear_field(&p));
+        let d = divergence(&nb, &r, &p.pos, &linear_field(&p));
         // Laplacian of φ = x² + 3y² is 8.
         let q2: Vec<Real> = p.pos.iter().map(|q| q.x * q.x + 3.0 * q.y * q.y).collect();
         let l = laplacian(&nb, &r, &q2);
@@ -301,7 +304,7 @@ mod tests {
         let n = 30;
         let (p, r, nb, l0) = fixture(n, 0.1);
         let inner = interior(&p, n, l0, 3.0);
-        let dv = divergence(&nb, &r, &linear_field(&p));
+        let dv = divergence(&nb, &r, &p.pos, &linear_field(&p));
         let rms = |e: &dyn Fn(usize) -> Real| {
             (inner.iter().map(|&i| e(i).powi(2)).sum::<Real>() / inner.len() as Real).sqrt()
         };
@@ -317,11 +320,11 @@ mod tests {
             .iter()
             .map(|q| Vector::new(q.y.sin(), 3.0 * q.x * q.y))
             .collect();
-        let (dn, df, dd) = density_asymmetry_divergence(&nb, &r, &v);
+        let (dn, df, dd) = density_asymmetry_divergence(&nb, &r, &p.pos, &v);
         let (sn, sf, sd) = (
             number_density(&nb),
-            asymmetry(&nb, &r),
-            divergence(&nb, &r, &v),
+            asymmetry(&nb, &r, &p.pos),
+            divergence(&nb, &r, &p.pos, &v),
         );
         for i in 0..p.len() {
             assert_eq!(dn[i].to_bits(), sn[i].to_bits(), "n at {i}");
@@ -334,8 +337,8 @@ mod tests {
     #[test]
     fn flat_surface_particle_has_reference_asymmetry() {
         let n = 20;
-        let (_, r, nb, _) = fixture(n, 0.0);
-        let f = asymmetry(&nb, &r);
+        let (p, r, nb, _) = fixture(n, 0.0);
+        let f = asymmetry(&nb, &r, &p.pos);
         // Middle of the top row: F points up with magnitude |F|⁰.
         let i = (n / 2) * n + (n - 1);
         assert!((f[i].norm() - r.f0).abs() < 1e-12);

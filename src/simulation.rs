@@ -457,7 +457,10 @@ impl Simulation {
         // is legitimately fast (Wagner: twice the wetting speed, 2ċ = πV/tan β, 27 m/s on a 20°
         // side at 3.13 m/s).
         !nb.j[nb.range(i)].iter().any(|&j| p.surface[j as usize])
-            && !self.stepper.detector.touches_body(i, &p.kind, &p.body, nb)
+            && !self
+                .stepper
+                .detector
+                .touches_body(i, &p.kind, &p.body, nb, &self.stepper.pos_star)
     }
 
     /// Names of the `series.csv` columns.

@@ -251,10 +251,12 @@ impl Stepper {
         lap(&mut self.timings.neighbors);
 
         // 4. Number density, asymmetry, divergence at r*.
-        let (n, f, div) = operators::density_asymmetry_divergence(nb, &r, &p.vel);
+        let (n, f, div) = operators::density_asymmetry_divergence(nb, &r, &p.pos, &p.vel);
         p.n = n;
         lap(&mut self.timings.operators);
-        p.surface = self.detector.detect(&r, &p.kind, &p.body, nb, &p.n, &f);
+        p.surface = self
+            .detector
+            .detect(&r, &p.kind, &p.body, nb, &p.pos, &p.n, &f);
         let kind = &p.kind;
         let dirichlet: Vec<bool> = (0..p.len())
             .into_par_iter()
@@ -284,6 +286,7 @@ impl Stepper {
             &p.kind,
             &dirichlet,
             nb,
+            &p.pos,
             &r,
             &source,
             head,
@@ -332,7 +335,8 @@ impl Stepper {
             GradientForm::Conservative => vec![0.0; p.len()],
             GradientForm::LocalMinimum => operators::local_minimum(nb, &p.p, &p.kind),
         };
-        let grad = operators::gradient_offset(nb, &r, &p.p, Some((&p.kind, head)), Some(&offset));
+        let grad =
+            operators::gradient_offset(nb, &r, &p.pos, &p.p, Some((&p.kind, head)), Some(&offset));
         bodies.pressure_solved(p, dt);
         lap(&mut self.timings.operators);
         let c = dt / rho;

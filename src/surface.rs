@@ -60,6 +60,7 @@ impl SurfaceDetector {
         kind: &[Kind],
         body: &[u32],
         nb: &Neighbors,
+        pos: &[Vector],
         n: &[Real],
         f: &[Vector],
     ) -> Vec<bool> {
@@ -73,19 +74,27 @@ impl SurfaceDetector {
                     && (n[i] < nmin
                         || ((kind[i] == Kind::Fluid || n[i] < r.n0)
                             && f[i].norm() > alpha
-                            && !(kind[i] == Kind::Fluid && self.touches_body(i, kind, body, nb))))
+                            && !(kind[i] == Kind::Fluid
+                                && self.touches_body(i, kind, body, nb, pos))))
             })
             .collect()
     }
 
     /// The body-contact test: whether particle `i` has a wall particle of a rigid body closer
     /// than `contact_distance` (never, when that is zero).
-    pub fn touches_body(&self, i: usize, kind: &[Kind], body: &[u32], nb: &Neighbors) -> bool {
+    pub fn touches_body(
+        &self,
+        i: usize,
+        kind: &[Kind],
+        body: &[u32],
+        nb: &Neighbors,
+        pos: &[Vector],
+    ) -> bool {
         let contact2 = self.contact_distance * self.contact_distance;
         contact2 > 0.0
             && nb.range(i).any(|k| {
                 let j = nb.j[k] as usize;
-                kind[j] == Kind::Wall && body[j] != NO_BODY && nb.dr[k].norm2() < contact2
+                kind[j] == Kind::Wall && body[j] != NO_BODY && nb.d(pos, i, k).norm2() < contact2
             })
     }
 }

@@ -66,6 +66,7 @@ pub fn assemble(
     kind: &[Kind],
     dirichlet: &[bool],
     nb: &Neighbors,
+    pos: &[Vector],
     r: &Reference,
     source: &[Real],
     head: Vector,
@@ -177,7 +178,7 @@ pub fn assemble(
                 if w != 0.0 && kind[j] == Kind::Dummy {
                     // A wet dummy: W_ij (P_i − P_j) = −W_ij ρ g·r_ij moves to the right; a dry
                     // one is a zero-pressure neighbour.
-                    let h = head.dot(nb.dr[k]);
+                    let h = head.dot(nb.d(pos, i, k));
                     if wet(p_prev[i], h) {
                         dummies += w * h;
                     } else {
@@ -321,7 +322,7 @@ mod tests {
         let row_error = |head: Vector| {
             let mut sys = PressureSystem::default();
             assemble(
-                &p.kind, &dirichlet, &nb, &r, &source, head, &exact, &mut sys,
+                &p.kind, &dirichlet, &nb, &p.pos, &r, &source, head, &exact, &mut sys,
             );
             let x: Vec<Real> = sys.particle_of.iter().map(|&i| exact[i as usize]).collect();
             rows.iter()
@@ -350,6 +351,7 @@ mod tests {
             let gr = crate::operators::gradient_offset(
                 &nb,
                 &r,
+                &p.pos,
                 &exact,
                 Some((&p.kind, head)),
                 Some(&off),
@@ -393,6 +395,7 @@ mod tests {
                 &p.kind,
                 &dirichlet,
                 &nb,
+                &p.pos,
                 &r,
                 &[0.0; 3],
                 head,
