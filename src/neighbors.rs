@@ -34,8 +34,8 @@ pub struct Neighbors {
 impl Neighbors {
     /// The offset r_j − r_i of pair `k` of particle `i`, from the positions `pos` the lists were
     /// built at. It is not stored: recomputed from `pos` it has the same bits as in the build,
-    /// and reading two positions that are mostly in cache (particles are kept in cell order)
-    /// costs less than streaming 16 bytes per pair.
+    /// and reading two positions, mostly in cache while the particles are in cell order (the
+    /// stepper reorders them every few steps), costs no more than streaming 16 bytes per pair.
     #[inline]
     pub fn d(&self, pos: &[Vector], i: usize, k: usize) -> Vector {
         pos[self.j[k] as usize] - pos[i]
@@ -177,7 +177,8 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
 
 /// [`build`] into the arrays of `nb`, which are reused: a time step's lists have nearly the
 /// length of the previous step's, so after the first step the pair arrays are neither
-/// allocated nor cleared (about 46 MB per step at 125 000 particles), only overwritten.
+/// allocated nor cleared (about 20 MB per step at 125 000 particles, 12 bytes per pair), only
+/// overwritten.
 pub fn build_into(
     particles: &Particles,
     reference: &Reference,
@@ -290,12 +291,14 @@ mod tests {
             let y = (s >> 11) as f64 / (1u64 << 53) as f64;
             p.push(Vector::new(x, 0.5 * y), Kind::Fluid, NO_BODY);
         }
-        // And a lattice whose points lie on cell edges (cells of r_max = 0.03 m, points every
-        // r_max/2) and at exactly r_max from each other.
+        // And a lattice whose points lie on or next to cell edges (a point at the origin puts
+        // the grid's origin there; cells of r_max = 0.03 m, points every r_max/2), pairs of
+        // them r_max apart up to rounding.
+        p.push(Vector::ZERO, Kind::Fluid, NO_BODY);
         for a in 0..40 {
             for b in 0..20 {
                 p.push(
-                    Vector::new(0.2 + 0.015 * a as f64, 0.1 + 0.015 * b as f64),
+                    Vector::new(0.21 + 0.015 * a as f64, 0.12 + 0.015 * b as f64),
                     Kind::Fluid,
                     NO_BODY,
                 );
@@ -311,6 +314,38 @@ mod tests {
             want.sort();
             got.sort();
             assert_eq!(want, got, "particle {i}");
+        }
+    }
+
+    #[test]
+    fn lists_built_into_kept_arrays_equal_fresh_ones() {
+        // A larger cloud, then a smaller one, then the larger again, into the same arrays:
+        // stale entries must never show.
+        let cloud = |n: usize, seed: u64| {
+            let mut p = Particles::default();
+            let mut s = seed;
+            for _ in 0..n {
+                let mut next = || {
+                    s = s
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    (s >> 11) as f64 / (1u64 << 53) as f64
+                };
+                let (x, y) = (next(), next());
+                p.push(Vector::new(0.3 * x, 0.2 * y), Kind::Fluid, NO_BODY);
+            }
+            p
+        };
+        let r = Reference::new(0.01, 0.021, 0.021);
+        let mut kept = Neighbors::default();
+        for (n, seed) in [(3000, 1), (800, 2), (3000, 3)] {
+            let p = cloud(n, seed);
+            build_into(&p, &r, &mut kept).unwrap();
+            let fresh = build(&p, &r).unwrap();
+            assert_eq!(kept.offsets, fresh.offsets);
+            assert_eq!(kept.j, fresh.j);
+            assert_eq!(kept.w, fresh.w);
+            assert!(kept.wl.is_empty() && fresh.wl.is_empty());
         }
     }
 }

@@ -1,7 +1,8 @@
 //! The paper's particle interaction models, each a loop over the neighbours of every particle.
 //!
-//! All operators read the pair data of [`Neighbors`] (offset r_ij = r_j − r_i, weights W) so they
-//! are evaluated at the positions the list was built at. Rows of dummy particles are empty and
+//! All operators read the pair weights W of [`Neighbors`] and recompute the offset
+//! r_ij = r_j − r_i from the positions they are given, which must be the positions the list was
+//! built at. Rows of dummy particles are empty and
 //! their results zero.
 //!
 //! **Dummy particles carry no pressure of their own.** In the pressure gradient and in the
@@ -81,7 +82,8 @@ pub fn divergence(nb: &Neighbors, r: &Reference, pos: &[Vector], phi: &[Vector])
 /// Eqs. (5), (10) and (6) in one pass over the neighbour pairs: number density ⟨n⟩_i, asymmetry
 /// ⟨F⟩_i and divergence ⟨∇·Φ⟩_i, each summed over the pairs in the same order as
 /// [`number_density`], [`asymmetry`] and [`divergence`], so the results are identical to theirs.
-/// The three read the same pair data (W, r_ij); one pass reads it once (see BENCHMARKS.md).
+/// The three read the same pair data (W, and r_ij from the positions); one pass reads it once
+/// (see BENCHMARKS.md).
 pub fn density_asymmetry_divergence(
     nb: &Neighbors,
     r: &Reference,

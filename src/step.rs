@@ -110,7 +110,9 @@ pub struct Stepper {
     pub detector: SurfaceDetector,
     /// Neighbour lists at r* of the last step.
     pub nb: Neighbors,
-    /// The positions r* at which `nb` was built (kept so a checkpoint can rebuild `nb`).
+    /// The positions r* at which `nb` was built. After the step the particles have moved on, so
+    /// whatever reads pair offsets from `nb` then ([`Neighbors::d`]) must pass these; a
+    /// checkpoint keeps them to rebuild `nb`.
     pub pos_star: Vec<Vector>,
     /// The PPE of the last step; its arrays are reused by the next one.
     system: pressure::PressureSystem,

@@ -474,4 +474,41 @@ mod tests {
         assert_eq!(&d[..5], &[1.0, 2.0, 2.0, 2.0, 2.0]);
         assert_eq!(&d[5..], &[2.0, 2.0, 1.0, 2.0, 2.0]);
     }
+
+    #[test]
+    fn systems_assembled_into_kept_arrays_equal_fresh_ones() {
+        // Water in a larger tank, then a smaller one, then the larger again, into the same
+        // system: stale rows, entries or right-hand sides must never show. The top rows are
+        // Dirichlet, the source varies, and some dummies are dry (previous pressure 0).
+        use crate::boundary;
+        use crate::particles::Particles;
+        let (l0, head) = (0.01, Vector::new(0.0, -9800.0));
+        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+        let mut kept = PressureSystem::default();
+        for (w, h) in [(0.3, 0.2), (0.12, 0.08), (0.3, 0.2)] {
+            let mut p = Particles::default();
+            boundary::add_block(&mut p, l0, [0.0, w], [0.0, h], |_| false);
+            boundary::add_tank(&mut p, l0, r.re, w, h + 0.05);
+            let nb = crate::neighbors::build(&p, &r).unwrap();
+            let dirichlet: Vec<bool> = p.pos.iter().map(|q| q.y > h - l0).collect();
+            let source: Vec<Real> = p.pos.iter().map(|q| (37.0 * q.x).sin() * 1e5).collect();
+            let p_prev: Vec<Real> = p.pos.iter().map(|q| 9800.0 * (h - 0.03 - q.y)).collect();
+            let args = (&p.kind, &dirichlet, &nb, &p.pos, &r, &source, head, &p_prev);
+            assemble(
+                args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7, &mut kept,
+            );
+            let mut fresh = PressureSystem::default();
+            assemble(
+                args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7, &mut fresh,
+            );
+            assert_eq!(kept.matrix.nrows, fresh.matrix.nrows);
+            assert_eq!(kept.matrix.indptr, fresh.matrix.indptr);
+            assert_eq!(kept.matrix.indices, fresh.matrix.indices);
+            assert_eq!(kept.matrix.values, fresh.matrix.values);
+            assert_eq!(kept.rhs, fresh.rhs);
+            assert_eq!(kept.unknown_of, fresh.unknown_of);
+            assert_eq!(kept.particle_of, fresh.particle_of);
+            assert_eq!(kept.pinned, fresh.pinned);
+        }
+    }
 }

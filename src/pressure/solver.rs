@@ -346,4 +346,20 @@ mod tests {
             assert!(st.converged && res <= 1e-9, "{st:?} {res}");
         }
     }
+
+    #[test]
+    fn kept_work_vectors_do_not_change_a_solve() {
+        // One solver for a larger, a smaller and the larger system again, against a fresh
+        // solver for each: the same iterates bit for bit.
+        let mut kept = Cg::new(PrecondKind::Jacobi);
+        for m in [30, 12, 30] {
+            let a = poisson(m);
+            let b: Vec<f64> = (0..a.nrows).map(|i| ((i * 31) % 7) as f64 - 3.0).collect();
+            let (mut x1, mut x2) = (vec![0.0; a.nrows], vec![0.0; a.nrows]);
+            let s1 = kept.solve(&a, &b, &mut x1, 1e-10, 2000);
+            let s2 = Cg::new(PrecondKind::Jacobi).solve(&a, &b, &mut x2, 1e-10, 2000);
+            assert_eq!(s1.iterations, s2.iterations);
+            assert_eq!(x1, x2);
+        }
+    }
 }
