@@ -250,8 +250,14 @@ impl Simulation {
         }
     }
 
-    /// Advances one step and checks the result.
+    /// Advances one step and checks the result. The step runs on a worker of the thread pool
+    /// ([`crate::parallel::on_workers`]).
     pub fn step(&mut self) -> Result<(), String> {
+        crate::parallel::on_workers(|| self.advance())
+    }
+
+    /// [`Simulation::step`] on the calling thread.
+    fn advance(&mut self) -> Result<(), String> {
         let dt = self.next_dt();
         self.dt = dt;
         let keel_before = self.bodies.list.first().map(|b| (b.keel_world().y, b.v.y));
