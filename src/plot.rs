@@ -1244,10 +1244,10 @@ pub struct Cloud {
 
 impl Cloud {
     /// Reads the arrays of a VTU frame written by [`crate::output::vtu`].
-    pub fn from_vtu(text: &str) -> Result<Cloud, String> {
+    pub fn from_vtu(file: &[u8]) -> Result<Cloud, String> {
         use crate::output::read_vtu_array;
         let get = |name: &str| {
-            read_vtu_array(text, name).ok_or_else(|| format!("no readable array '{name}'"))
+            read_vtu_array(file, name).ok_or_else(|| format!("no readable array '{name}'"))
         };
         let pts = get("Points")?;
         let n = pts.len() / 3;
@@ -1270,9 +1270,8 @@ impl Cloud {
 
     /// Reads a VTU file.
     pub fn read(path: &Path) -> Result<Cloud, String> {
-        let text =
-            fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        Cloud::from_vtu(&text).map_err(|e| format!("{}: {e}", path.display()))
+        let file = fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        Cloud::from_vtu(&file).map_err(|e| format!("{}: {e}", path.display()))
     }
 
     /// Number of particles.
