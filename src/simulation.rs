@@ -363,8 +363,9 @@ impl Simulation {
 
     /// The length of the next step: the case's fixed dt, or for `dt = "auto"`
     /// min(dt_max, courant · l0 / u_max) with u_max the largest speed of interior fluid particles
-    /// (see [`Simulation::interior`]), of the particles of bodies near fluid and, for a body whose keel is in the
-    /// water, of its spray root (Wagner's wetting speed, [`crate::body::RigidBody::wetting_speed`]),
+    /// (full support, off the free surface and its neighbours, not touching a body: jets and
+    /// splashes are left out), of the particles of bodies near fluid and, for a body whose keel
+    /// is in the water, of its spray root (Wagner's wetting speed, [`crate::body::RigidBody::wetting_speed`]),
     /// shortened to land on the end time in steps of at least about half that length. The spray
     /// root matters most: measured on the wedge, the impact pressure goes wrong when it crosses
     /// more than about 0.4 l0 per step (see docs/validation.md).

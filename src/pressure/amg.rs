@@ -50,6 +50,18 @@
 //! polynomial) coarsest solve, `M⁻¹` is symmetric, and positive definite because the smoothers
 //! are convergent, so it is a valid CG preconditioner.
 //!
+//! **The finest level additive** (default, [`Finest::Additive`]): the cycle above runs from
+//! level 1 down, and the finest level only adds a diagonal term,
+//! ```text
+//! z = ω_a D₀⁻¹ r + P₀ M₁⁻¹ R₀ r        ω_a = 2 w / ρ̂₀, w = AmgOptions::additive_weight
+//! ```
+//! which costs no product with the finest matrix (the V-cycle on the finest level costs two,
+//! and CG its own third). The sum of an SPD diagonal and an SPSD coarse term is SPD. On the
+//! pressure matrices CG then needs more iterations (20 against 12.5 at the wedge's impact) at
+//! about half the cost each, and the solve is 10–15 % faster (BENCHMARKS.md): the coarse
+//! levels remove the smooth part of the error, the diagonal term acts on the high-frequency
+//! part as one Jacobi sweep would, and CG makes up for what the two terms miss apart.
+//!
 //! * Damped Jacobi (default): `x ← x + ω_ℓ D⁻¹ (b − A x)` with `ω_ℓ = 2ω / ρ̂_ℓ`,
 //!   `ω` = [`AmgOptions::smoother_omega`] (0.8: the weight for `ρ(D⁻¹A) = 2`).
 //! * Chebyshev of degree k: the Chebyshev iteration for `D⁻¹A` on `[0.3 ρ̂_ℓ, ρ̂_ℓ]`.
@@ -119,6 +131,29 @@ pub struct AmgOptions {
     pub smoother_omega: f64,
     /// The relaxation used on every level but the coarsest. Default [`Smoother::Jacobi`].
     pub smoother: Smoother,
+    /// How the finest level enters the cycle. Default [`Finest::Additive`].
+    pub finest: Finest,
+    /// Weight `w` of the finest level's diagonal term in [`Finest::Additive`]:
+    /// `ω_a = 2 w / ρ̂_0`. Default 1.2 (measured best of 1.0, 1.2 and 1.4 on the mid-impact
+    /// wedge step: 21.0, 20.2 and 20.1 CG iterations, the PPE solve fastest at 1.2).
+    pub additive_weight: f64,
+}
+
+/// How the finest level enters the preconditioner.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Finest {
+    /// Like every other level: smoothing before and after the coarse-grid correction (the
+    /// V-cycle throughout). Two products with the finest matrix per application (the residual
+    /// after pre-smoothing and the post-smoothing sweep).
+    Multiplicative,
+    /// Additive on the finest level, `M⁻¹ r = ω_a D⁻¹ r + P M₁⁻¹ Pᵀ r` with `M₁⁻¹` the V-cycle
+    /// from level 1 down: no product with the finest matrix at all. The diagonal term is
+    /// symmetric positive definite and the coarse term symmetric positive semidefinite, so
+    /// `M⁻¹` is a valid CG preconditioner for any `ω_a > 0`. Weaker per application than
+    /// the multiplicative cycle (20.2 against 12.5 CG iterations on the mid-impact wedge step)
+    /// but half as dear (3.3 against 6.4 ms per iteration with CG's own product), so the solve
+    /// is faster (BENCHMARKS.md).
+    Additive,
 }
 
 /// Relaxation method of the V-cycle.
@@ -141,6 +176,8 @@ impl Default for AmgOptions {
             postsmooth: 1,
             smoother_omega: 0.8,
             smoother: Smoother::Jacobi,
+            finest: Finest::Additive,
+            additive_weight: 1.2,
         }
     }
 }
@@ -380,6 +417,8 @@ pub struct Amg {
     coarse_extra: usize,
     presmooth: usize,
     postsmooth: usize,
+    finest: Finest,
+    additive_weight: f64,
     work: Mutex<Vec<Work>>,
 }
 
@@ -447,6 +486,8 @@ impl Amg {
             coarse_extra: knobs.coarse_extra,
             presmooth: opts.presmooth,
             postsmooth: opts.postsmooth,
+            finest: opts.finest,
+            additive_weight: opts.additive_weight,
             work: Mutex::new(Vec::new()),
         };
         amg.work = Mutex::new(amg.alloc_work());
@@ -504,6 +545,16 @@ impl Amg {
             self.coarse_solve(lev, b, x, t);
             return;
         };
+        if l == 0 && self.finest == Finest::Additive {
+            // x = ω_a D⁻¹ b + P M₁⁻¹ R b, the last two terms in one pass.
+            let (w, rest) = deeper.split_first_mut().expect("work for every level");
+            tr.r.matvec(b, &mut w.b);
+            self.vcycle(1, &w.b, &mut w.x, &mut w.t, &mut w.s, rest);
+            let omega = 2.0 * self.additive_weight / lev.rho;
+            let xc = &w.x;
+            for_rows(x, |i| omega * lev.inv_diag[i] * b[i] + tr.p.row_dot(i, xc));
+            return;
+        }
         let extra = if l > 0 { self.coarse_extra } else { 0 };
         self.smooth(lev, b, x, t, s, self.presmooth, extra, true);
         residual(&lev.a, b, x, t);
@@ -1559,13 +1610,22 @@ mod tests {
     #[test]
     fn amg_cg_converges_much_faster_than_jacobi() {
         // The regular lattice and an irregular (jittered) particle cloud.
-        for a in [lattice(120), particles(120, 0.3)] {
+        for (a, finest) in [
+            (lattice(120), Finest::Additive),
+            (particles(120, 0.3), Finest::Additive),
+            (lattice(120), Finest::Multiplicative),
+            (particles(120, 0.3), Finest::Multiplicative),
+        ] {
             let b = lcg_vector(a.nrows, 7);
-            let amg = Amg::new(&a, &AmgOptions::default());
+            let opts = AmgOptions {
+                finest,
+                ..AmgOptions::default()
+            };
+            let amg = Amg::new(&a, &opts);
             let (x, it_amg) = pcg(&a, &b, &amg, 1e-8, 1000);
             let (_, it_jac) = pcg(&a, &b, &Jacobi::new(&a), 1e-8, 5000);
             let res = relative_residual(&a, &b, &x);
-            eprintln!("AMG {it_amg} iterations, Jacobi {it_jac}, residual {res:.2e}");
+            eprintln!("AMG ({finest:?}) {it_amg} iterations, Jacobi {it_jac}, residual {res:.2e}");
             assert!(it_amg < 40, "AMG-CG took {it_amg} iterations");
             assert!(5 * it_amg <= it_jac, "AMG {it_amg} vs Jacobi {it_jac}");
             assert!(res <= 1e-8, "residual {res}");
@@ -1574,19 +1634,48 @@ mod tests {
 
     #[test]
     fn amg_vcycle_is_symmetric_and_positive() {
-        for (a, smoother, sweeps) in [
-            (lattice(60), Smoother::Jacobi, 1),
-            (lattice(60), Smoother::Jacobi, 2),
-            (lattice(60), Smoother::Chebyshev(2), 1),
-            (lattice(60), Smoother::Chebyshev(3), 2),
-            (particles(60, 0.3), Smoother::Jacobi, 1),
-            (particles(60, 0.3), Smoother::Chebyshev(2), 1),
+        for (a, smoother, sweeps, finest) in [
+            (lattice(60), Smoother::Jacobi, 1, Finest::Multiplicative),
+            (lattice(60), Smoother::Jacobi, 2, Finest::Multiplicative),
+            (
+                lattice(60),
+                Smoother::Chebyshev(2),
+                1,
+                Finest::Multiplicative,
+            ),
+            (
+                lattice(60),
+                Smoother::Chebyshev(3),
+                2,
+                Finest::Multiplicative,
+            ),
+            (
+                particles(60, 0.3),
+                Smoother::Jacobi,
+                1,
+                Finest::Multiplicative,
+            ),
+            (
+                particles(60, 0.3),
+                Smoother::Chebyshev(2),
+                1,
+                Finest::Multiplicative,
+            ),
+            (lattice(60), Smoother::Jacobi, 1, Finest::Additive),
+            (particles(60, 0.3), Smoother::Jacobi, 1, Finest::Additive),
+            (
+                particles(60, 0.3),
+                Smoother::Chebyshev(2),
+                1,
+                Finest::Additive,
+            ),
         ] {
             let opts = AmgOptions {
                 smoother,
                 presmooth: sweeps,
                 postsmooth: sweeps,
                 coarse_size: 50,
+                finest,
                 ..AmgOptions::default()
             };
             let amg = Amg::new(&a, &opts);
@@ -1600,7 +1689,7 @@ mod tests {
             let scale = (dot(&mu, &mu) * dot(&v, &v)).sqrt();
             assert!(
                 (muv - umv).abs() <= 1e-10 * scale,
-                "{muv} vs {umv} ({smoother:?})"
+                "{muv} vs {umv} ({smoother:?}, {finest:?})"
             );
             assert!(dot(&u, &mu) > 0.0);
             assert!(dot(&v, &mv) > 0.0);
@@ -1920,6 +2009,13 @@ mod tests {
                 }
                 "defaults" => {
                     configs.push((base.clone(), k0));
+                    configs.push((
+                        AmgOptions {
+                            finest: Finest::Multiplicative,
+                            ..base.clone()
+                        },
+                        k0,
+                    ));
                     configs.push((
                         AmgOptions {
                             smoother: Smoother::Chebyshev(2),
