@@ -274,6 +274,16 @@ impl Csr32 {
         self.indices.len()
     }
 
+    /// A matrix of the shape of `a` with no entries stored: the finest level of an additive
+    /// cycle, which never multiplies by it.
+    fn shape_of(a: &Csr) -> Csr32 {
+        Csr32 {
+            nrows: a.nrows,
+            ncols: a.ncols,
+            ..Csr32::default()
+        }
+    }
+
     /// [`Csr32::assign`] for the finest level, with what [`diagonal_and_gershgorin`] gives
     /// computed in the same pass over `a`: `inv_diag` becomes `1 / a_ii` (1 where the diagonal
     /// vanishes) and the Gershgorin bound of `ρ(D⁻¹A)` is returned.
@@ -419,6 +429,8 @@ pub struct Amg {
     postsmooth: usize,
     finest: Finest,
     additive_weight: f64,
+    /// Entries of the finest matrix.
+    nnz0: usize,
     work: Mutex<Vec<Work>>,
 }
 
@@ -431,10 +443,18 @@ impl Amg {
     fn build(a: &Csr, opts: &AmgOptions, knobs: Knobs) -> Amg {
         assert_eq!(a.nrows, a.ncols, "AMG needs a square matrix");
         let mut levels: Vec<Level> = Vec::new();
-        // The finest level needs its own copy of `a`; the copy (memory bound) overlaps the
-        // sequential aggregation of the first level.
-        let (mut setup, mut a32) =
-            rayon::join(|| coarsen(a, 0, opts, &knobs), || Csr32::from_csr(a));
+        // A multiplicative finest level needs its own copy of `a`; the copy (memory bound)
+        // overlaps the sequential aggregation of the first level. An additive one uses only
+        // its diagonal (and the copy is made below if `a` turns out to be the coarsest level).
+        let (mut setup, mut a32) = match opts.finest {
+            Finest::Multiplicative => {
+                rayon::join(|| coarsen(a, 0, opts, &knobs), || Csr32::from_csr(a))
+            }
+            Finest::Additive => (coarsen(a, 0, opts, &knobs), Csr32::shape_of(a)),
+        };
+        if setup.next.is_none() && a32.nnz() == 0 {
+            a32 = Csr32::from_csr(a);
+        }
         let mut coarsest: Option<Csr> = None;
         loop {
             let (transfer, coarse_a) = match setup.next.take() {
@@ -488,6 +508,7 @@ impl Amg {
             postsmooth: opts.postsmooth,
             finest: opts.finest,
             additive_weight: opts.additive_weight,
+            nnz0: a.nnz(),
             work: Mutex::new(Vec::new()),
         };
         amg.work = Mutex::new(amg.alloc_work());
@@ -499,10 +520,11 @@ impl Amg {
         self.levels.len()
     }
 
-    /// Operator complexity `Σ_ℓ nnz(A_ℓ) / nnz(A_0)`.
+    /// Operator complexity `Σ_ℓ nnz(A_ℓ) / nnz(A_0)` (the finest matrix counted whether the
+    /// cycle stores a copy of it or not).
     pub fn operator_complexity(&self) -> f64 {
-        let total: usize = self.levels.iter().map(|l| l.a.nnz()).sum();
-        total as f64 / self.levels[0].a.nnz().max(1) as f64
+        let coarse: usize = self.levels[1..].iter().map(|l| l.a.nnz()).sum();
+        (self.nnz0 + coarse) as f64 / self.nnz0.max(1) as f64
     }
 
     /// Number of rows of each level, finest first.
@@ -555,7 +577,14 @@ impl Amg {
             for_rows(x, |i| omega * lev.inv_diag[i] * b[i] + tr.p.row_dot(i, xc));
             return;
         }
-        let extra = if l > 0 { std::env::var("MPS_CE").ok().and_then(|v| v.parse().ok()).unwrap_or(self.coarse_extra) } else { 0 };
+        let extra = if l > 0 {
+            std::env::var("MPS_CE")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(self.coarse_extra)
+        } else {
+            0
+        };
         self.smooth(lev, b, x, t, s, self.presmooth, extra, true);
         residual(&lev.a, b, x, t);
         let (w, rest) = deeper.split_first_mut().expect("work for every level");
@@ -637,7 +666,11 @@ impl Preconditioner for Amg {
             a.nrows, fine.a.nrows,
             "refresh with a matrix of another size"
         );
-        fine.rho = fine.a.assign_finest(a, &mut fine.inv_diag);
+        fine.rho = if fine.a.nnz() == 0 && fine.transfer.is_some() {
+            inverse_diagonal_and_gershgorin(a, &mut fine.inv_diag)
+        } else {
+            fine.a.assign_finest(a, &mut fine.inv_diag)
+        };
     }
 
     /// z ← M⁻¹ r: one V-cycle from a zero initial guess.
@@ -729,6 +762,37 @@ fn diagonal_and_gershgorin(a: &Csr) -> (Vec<f64>, f64) {
         })
         .reduce(|| 0.0, f64::max);
     (diag, if bound > 0.0 { bound } else { 1.0 })
+}
+
+/// `inv_diag ← 1 / a_ii` (1 where the diagonal vanishes) and the Gershgorin bound of
+/// `ρ(D⁻¹A)`, in one pass over `a` that writes nothing else: the refresh of an additive finest
+/// level. The same values as [`Csr32::assign_finest`] computes.
+fn inverse_diagonal_and_gershgorin(a: &Csr, inv_diag: &mut Vec<f64>) -> f64 {
+    inv_diag.resize(a.nrows, 0.0);
+    let bound = inv_diag
+        .par_chunks_mut(ROW_CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut bound: f64 = 0.0;
+            for (k, di) in chunk.iter_mut().enumerate() {
+                let i = c * ROW_CHUNK + k;
+                let (cols, vals) = a.row(i);
+                let (mut diag, mut sum) = (0.0, 0.0);
+                for (&j, &v) in cols.iter().zip(vals) {
+                    sum += v.abs();
+                    if j as usize == i {
+                        diag = v;
+                    }
+                }
+                *di = if diag != 0.0 { 1.0 / diag } else { 1.0 };
+                if diag != 0.0 {
+                    bound = bound.max(sum / diag.abs());
+                }
+            }
+            bound
+        })
+        .reduce(|| 0.0, f64::max);
+    if bound > 0.0 { bound } else { 1.0 }
 }
 
 /// Strength of connection: `j ≠ i` is a strong neighbour of `i` when
@@ -1633,6 +1697,36 @@ mod tests {
     }
 
     #[test]
+    fn an_additive_finest_level_stores_no_copy_and_refreshes_like_a_full_one() {
+        let a = particles(40, 0.3);
+        let mut b = a.clone();
+        for (k, v) in b.values.iter_mut().enumerate() {
+            *v *= 1.0 + 0.01 * ((k % 7) as f64);
+        }
+        let opts = |finest| AmgOptions {
+            finest,
+            coarse_size: 50,
+            ..AmgOptions::default()
+        };
+        let mut add = Amg::new(&a, &opts(Finest::Additive));
+        let mut mul = Amg::new(&a, &opts(Finest::Multiplicative));
+        assert_eq!(add.levels[0].a.nnz(), 0);
+        assert_eq!(mul.levels[0].a.nnz(), a.nnz());
+        assert_eq!(add.operator_complexity(), mul.operator_complexity());
+        add.refresh(&b);
+        mul.refresh(&b);
+        assert_eq!(add.levels[0].a.nnz(), 0);
+        assert_eq!(add.levels[0].rho.to_bits(), mul.levels[0].rho.to_bits());
+        assert_eq!(add.levels[0].inv_diag, mul.levels[0].inv_diag);
+        // A matrix small enough to be its own coarsest level keeps its copy (the exact solve).
+        let small = lattice(5);
+        assert_eq!(
+            Amg::new(&small, &opts(Finest::Additive)).levels[0].a.nnz(),
+            small.nnz()
+        );
+    }
+
+    #[test]
     fn amg_vcycle_is_symmetric_and_positive() {
         for (a, smoother, sweeps, finest) in [
             (lattice(60), Smoother::Jacobi, 1, Finest::Multiplicative),
@@ -2269,9 +2363,8 @@ mod tests {
             timed("dense Cholesky", reps, || {
                 DenseCholesky::factor(&last.to_csr())
             });
-            timed("matvec (f32 cycle copy)", reps, || {
-                amg.levels[0].a.matvec(&x, &mut y)
-            });
+            let fine32 = Csr32::from_csr(&a);
+            timed("matvec (f32 copy)", reps, || fine32.matvec(&x, &mut y));
             let mut z = vec![0.0; a.nrows];
             timed("apply (V-cycle)", reps, || amg.apply(&x, &mut z));
             timed("apply, work allocated", reps, || {
@@ -2281,14 +2374,20 @@ mod tests {
             });
             for (l, lev) in amg.levels.iter().enumerate() {
                 let n = lev.a.nrows as f64;
+                // An additive finest level stores no copy of `a`.
+                let m = if lev.a.nnz() == 0 {
+                    a.clone()
+                } else {
+                    lev.a.to_csr()
+                };
                 eprintln!(
                     "level {l}: {} rows, {:.1} nnz/row, P {:.2} nnz/row, Gershgorin {:.3}, \
                      Lanczos(40) {:.3}",
                     lev.a.nrows,
-                    lev.a.nnz() as f64 / n,
+                    m.nnz() as f64 / n,
                     lev.transfer.as_ref().map_or(0, |t| t.p.nnz()) as f64 / n,
                     lev.rho,
-                    lanczos_max(&lev.a.to_csr(), &lev.inv_diag, 40) / LANCZOS_SAFETY
+                    lanczos_max(&m, &lev.inv_diag, 40) / LANCZOS_SAFETY
                 );
             }
         });
