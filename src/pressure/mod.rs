@@ -53,6 +53,9 @@ pub struct PressureSystem {
     pub particle_of: Vec<u32>,
     /// Number of connected groups tied to P = 0 at one particle (see the module notes).
     pub pinned: usize,
+    /// Per row: strictly diagonally dominant (see [`anchored_rows`]), found while the row is
+    /// written.
+    anchored: Vec<bool>,
 }
 
 /// Assembles the PPE from the neighbour lists at r* into `sys`. `source[i]` is the right-hand
@@ -80,6 +83,7 @@ pub fn assemble(
         unknown_of,
         particle_of,
         pinned,
+        anchored,
     } = sys;
     unknown_of.clear();
     unknown_of.reserve(np);
@@ -136,6 +140,7 @@ pub fn assemble(
     m.indices.resize(nnz, 0);
     m.values.resize(nnz, 0.0);
     rhs.resize(n, 0.0);
+    anchored.resize(n, false);
     // Pass 2: fill each chunk of rows (matrix and right-hand side) in its own disjoint piece of
     // the arrays, in parallel; columns sorted within the row (neighbour lists are nearly sorted
     // already, as particles are kept in cell order).
@@ -144,6 +149,7 @@ pub fn assemble(
     {
         let (mut cols, mut vals) = (&mut m.indices[..], &mut m.values[..]);
         let mut rhs_rest = &mut rhs[..];
+        let mut anchored_rest = &mut anchored[..];
         let mut first = 0;
         while first < n {
             let last = (first + ROWS).min(n);
@@ -151,66 +157,83 @@ pub fn assemble(
             let (a, ra) = std::mem::take(&mut cols).split_at_mut(len);
             let (b, rb) = std::mem::take(&mut vals).split_at_mut(len);
             let (c, rc) = std::mem::take(&mut rhs_rest).split_at_mut(last - first);
-            pieces.push((first..last, a, b, c));
-            (cols, vals, rhs_rest) = (ra, rb, rc);
+            let (d, rd) = std::mem::take(&mut anchored_rest).split_at_mut(last - first);
+            pieces.push((first..last, a, b, (c, d)));
+            (cols, vals, rhs_rest, anchored_rest) = (ra, rb, rc, rd);
             first = last;
         }
     }
     let indptr = &m.indptr;
-    pieces.into_par_iter().for_each(|(rows, cols, vals, rhs)| {
-        let base = indptr[rows.start];
-        let first = rows.start;
-        let mut entries: Vec<(u32, f64)> = Vec::with_capacity(32);
-        for row in rows {
-            let i = particle_of[row] as usize;
-            let at = indptr[row] - base;
-            if !free(i) {
-                cols[at] = row as u32;
-                vals[at] = r.n0_lap;
-                rhs[row - first] = 0.0;
-                continue;
-            }
-            entries.clear();
-            let (mut diag, mut dummies) = (0.0, 0.0);
-            for k in nb.range(i) {
-                let j = nb.j[k] as usize;
-                let w = wl[k];
-                if w != 0.0 && kind[j] == Kind::Dummy {
-                    // A wet dummy: W_ij (P_i − P_j) = −W_ij ρ g·r_ij moves to the right; a dry
-                    // one is a zero-pressure neighbour.
-                    let h = head.dot(nb.d(pos, i, k));
-                    if wet(p_prev[i], h) {
-                        dummies += w * h;
-                    } else {
-                        diag += w;
-                    }
-                }
-                if !enters(j, w) {
+    pieces
+        .into_par_iter()
+        .for_each(|(rows, cols, vals, (rhs, anchored))| {
+            let base = indptr[rows.start];
+            let first = rows.start;
+            let mut entries: Vec<(u32, f64)> = Vec::with_capacity(32);
+            for row in rows {
+                let i = particle_of[row] as usize;
+                let at = indptr[row] - base;
+                if !free(i) {
+                    cols[at] = row as u32;
+                    vals[at] = r.n0_lap;
+                    rhs[row - first] = 0.0;
+                    anchored[row - first] = is_anchored(r.n0_lap, 0.0);
                     continue;
                 }
-                diag += w;
-                if free(j) {
-                    entries.push((unknown_of[j], -w));
+                entries.clear();
+                let (mut diag, mut dummies) = (0.0, 0.0);
+                for k in nb.range(i) {
+                    let j = nb.j[k] as usize;
+                    let w = wl[k];
+                    if w != 0.0 && kind[j] == Kind::Dummy {
+                        // A wet dummy: W_ij (P_i − P_j) = −W_ij ρ g·r_ij moves to the right; a dry
+                        // one is a zero-pressure neighbour.
+                        let h = head.dot(nb.d(pos, i, k));
+                        if wet(p_prev[i], h) {
+                            dummies += w * h;
+                        } else {
+                            diag += w;
+                        }
+                    }
+                    if !enters(j, w) {
+                        continue;
+                    }
+                    diag += w;
+                    if free(j) {
+                        entries.push((unknown_of[j], -w));
+                    }
                 }
+                rhs[row - first] = scale * source[i] + dummies;
+                entries.push((row as u32, diag));
+                entries.sort_unstable_by_key(|e| e.0);
+                // The off-diagonal magnitudes summed in storage order, as `anchored_rows` does.
+                let mut off = 0.0;
+                for (k, &(c, v)) in entries.iter().enumerate() {
+                    cols[at + k] = c;
+                    vals[at + k] = v;
+                    if c as usize != row {
+                        off += v.abs();
+                    }
+                }
+                anchored[row - first] = is_anchored(diag, off);
             }
-            rhs[row - first] = scale * source[i] + dummies;
-            entries.push((row as u32, diag));
-            entries.sort_unstable_by_key(|e| e.0);
-            for (k, &(c, v)) in entries.iter().enumerate() {
-                cols[at + k] = c;
-                vals[at + k] = v;
-            }
-        }
-    });
-    *pinned = pin_floating_groups(m);
+        });
+    debug_assert!(*anchored == anchored_rows(m));
+    *pinned = pin_floating_groups(m, anchored);
 }
 
-/// Finds connected groups of unknowns whose rows are all exactly balanced (no Dirichlet
-/// neighbour) and doubles the diagonal of each such group's first row. Returns how many.
-fn pin_floating_groups(m: &mut Csr) -> usize {
-    let n = m.nrows;
-    // Rows with a Dirichlet neighbour are strictly dominant: found in parallel.
-    let anchored: Vec<bool> = (0..n)
+/// Whether a row with diagonal `d` and off-diagonal magnitudes summing to `off` is strictly
+/// diagonally dominant (beyond rounding).
+#[inline]
+fn is_anchored(d: f64, off: f64) -> bool {
+    d > off * (1.0 + 1e-12)
+}
+
+/// The rows of `m` that are strictly diagonally dominant: those with a Dirichlet (or dry dummy)
+/// neighbour. [`assemble`] finds them while writing the rows; this is the definition, from the
+/// matrix alone.
+fn anchored_rows(m: &Csr) -> Vec<bool> {
+    (0..m.nrows)
         .into_par_iter()
         .with_min_len(1024)
         .map(|i| {
@@ -223,9 +246,16 @@ fn pin_floating_groups(m: &mut Csr) -> usize {
                     off += a.abs();
                 }
             }
-            d > off * (1.0 + 1e-12)
+            is_anchored(d, off)
         })
-        .collect();
+        .collect()
+}
+
+/// Finds connected groups of unknowns whose rows are all exactly balanced (no Dirichlet
+/// neighbour) and doubles the diagonal of each such group's first row. Returns how many.
+/// `anchored` marks the strictly dominant rows ([`anchored_rows`]).
+fn pin_floating_groups(m: &mut Csr, anchored: &[bool]) -> usize {
+    let n = m.nrows;
     // Everything reachable from an anchored row is anchored. Rows are in cell order, so two
     // sweeps in row order carry "reached" across most of the fluid over contiguous memory
     // (downwards from a free surface at the top in the backward sweep, upwards in the forward
@@ -233,10 +263,14 @@ fn pin_floating_groups(m: &mut Csr) -> usize {
     // forward sweep had no reached neighbour when the sweep passed it, so its reached
     // neighbours, if any, were reached later in that sweep: a graph search from the rows the
     // forward sweep reached completes the closure exactly.
-    let mut reached = anchored;
+    let mut reached = anchored.to_vec();
     let any_reached = |reached: &[bool], i: usize| m.row(i).0.iter().any(|&j| reached[j as usize]);
+    // The backward sweep looks at a row's columns from the highest down: the neighbour it
+    // most likely finds reached is in the row of cells above, at the end of the sorted row.
+    let any_reached_above =
+        |reached: &[bool], i: usize| m.row(i).0.iter().rev().any(|&j| reached[j as usize]);
     for i in (0..n).rev() {
-        if !reached[i] && any_reached(&reached, i) {
+        if !reached[i] && any_reached_above(&reached, i) {
             reached[i] = true;
         }
     }
@@ -439,7 +473,8 @@ mod tests {
             (4, 4, 0.0),
         ];
         let mut m = Csr::from_triplets(5, 5, &t);
-        assert_eq!(pin_floating_groups(&mut m), 2);
+        let anchored = anchored_rows(&m);
+        assert_eq!(pin_floating_groups(&mut m, &anchored), 2);
         assert_eq!(m.diagonal(), vec![3.0, 1.0, 2.0, 1.0, 1.0]);
     }
 
@@ -469,7 +504,8 @@ mod tests {
         let mut t = path(0, true);
         t.extend(path(5, false));
         let mut m = Csr::from_triplets(10, 10, &t);
-        assert_eq!(pin_floating_groups(&mut m), 1);
+        let anchored = anchored_rows(&m);
+        assert_eq!(pin_floating_groups(&mut m, &anchored), 1);
         let d = m.diagonal();
         assert_eq!(&d[..5], &[1.0, 2.0, 2.0, 2.0, 2.0]);
         assert_eq!(&d[5..], &[2.0, 2.0, 1.0, 2.0, 2.0]);
@@ -509,6 +545,11 @@ mod tests {
             assert_eq!(kept.unknown_of, fresh.unknown_of);
             assert_eq!(kept.particle_of, fresh.particle_of);
             assert_eq!(kept.pinned, fresh.pinned);
+            // The dominant rows found while writing are those of the definition (no group
+            // was pinned, so the matrix is as written).
+            assert_eq!(kept.pinned, 0);
+            assert_eq!(kept.anchored, anchored_rows(&kept.matrix));
+            assert!(kept.anchored.iter().any(|&a| a) && kept.anchored.iter().any(|&a| !a));
         }
     }
 }
