@@ -59,7 +59,8 @@ impl PrecondKind {
 /// costs iterations when the matrix has drifted); before each reuse the preconditioner is
 /// refreshed for the new matrix where that is cheap ([`Preconditioner::refresh`]: the AMG's
 /// finest level, the Jacobi diagonal). [`PressureSolver::invalidate`] makes the next solve build
-/// a new one.
+/// a new one; [`Cg`] also drops a kept preconditioner after a solve that it slowed down
+/// markedly (see `STALE_RATIO`).
 pub trait PressureSolver: Send {
     /// Drops the kept preconditioner.
     fn invalidate(&mut self);
@@ -109,6 +110,19 @@ fn update_solution(alpha: f64, p: &[f64], q: &[f64], x: &mut [f64], r: &mut [f64
     partial.iter().sum::<f64>().sqrt()
 }
 
+/// A kept preconditioner is dropped after a solve that needed more than
+/// `STALE_RATIO` × the iterations of the last solve with a newly built one, plus
+/// `STALE_SLACK`: the next solve then builds a new one. Measured on the dam break's first
+/// steps (the pressure rises from zero and the hydrostatic dummies switch between wet and dry,
+/// so the rows along the walls change from step to step): a kept hierarchy let single solves
+/// stall at 50–66 iterations against 19–20 with a fresh one, and more so the finer the
+/// particles (BENCHMARKS.md). The decision depends only on iteration counts, which do not
+/// depend on the number of threads, and a checkpoint is taken where a rebuild is due anyway,
+/// so resumed runs stay identical.
+const STALE_RATIO: f64 = 1.5;
+/// See [`STALE_RATIO`].
+const STALE_SLACK: usize = 2;
+
 /// Preconditioned conjugate gradient.
 pub struct Cg {
     /// Preconditioner kind.
@@ -118,6 +132,8 @@ pub struct Cg {
     /// Work vectors r, z, q, p, kept from solve to solve: allocating 4 vectors of 1 MB per
     /// solve costs fresh pages (page faults) every time step.
     work: [Vec<f64>; 4],
+    /// Iterations of the last solve with a newly built preconditioner.
+    fresh_iterations: usize,
 }
 
 impl Cg {
@@ -127,6 +143,7 @@ impl Cg {
             precond,
             kept: None,
             work: Default::default(),
+            fresh_iterations: 0,
         }
     }
 }
@@ -148,6 +165,7 @@ impl PressureSolver for Cg {
         let Some(bnorm) = nonzero_rhs(b, x) else {
             return SolveStats::EXACT;
         };
+        let fresh = !matches!(&self.kept, Some((n, _)) if *n == a.nrows);
         let m = preconditioner(&mut self.kept, self.precond, a);
         let [r, z, q, p] = &mut self.work;
         for v in [&mut *r, &mut *z, &mut *q, &mut *p] {
@@ -183,6 +201,11 @@ impl PressureSolver for Cg {
         }
         // Report the true residual, not the recurrence's.
         let res = residual(a, b, x, r) / bnorm;
+        if fresh {
+            self.fresh_iterations = it;
+        } else if it as f64 > STALE_RATIO * self.fresh_iterations as f64 + STALE_SLACK as f64 {
+            self.kept = None;
+        }
         SolveStats {
             iterations: it,
             residual: res,
@@ -345,6 +368,60 @@ mod tests {
             let res = residual(&a, &b, &x, &mut r) / norm(&b);
             assert!(st.converged && res <= 1e-9, "{st:?} {res}");
         }
+    }
+
+    /// The 5-point matrix with the horizontal couplings scaled by `ax` (anisotropy).
+    fn anisotropic(m: usize, ax: f64) -> Csr {
+        let mut t = Vec::new();
+        for i in 0..m {
+            for j in 0..m {
+                let k = i * m + j;
+                t.push((k, k, 2.0 + 2.0 * ax));
+                if i > 0 {
+                    t.push((k, k - m, -1.0));
+                }
+                if i + 1 < m {
+                    t.push((k, k + m, -1.0));
+                }
+                if j > 0 {
+                    t.push((k, k - 1, -ax));
+                }
+                if j + 1 < m {
+                    t.push((k, k + 1, -ax));
+                }
+            }
+        }
+        Csr::from_triplets(m * m, m * m, &t)
+    }
+
+    #[test]
+    fn a_kept_preconditioner_that_slows_a_solve_down_is_dropped() {
+        let (iso, aniso) = (poisson(60), anisotropic(60, 200.0));
+        let b: Vec<f64> = (0..iso.nrows)
+            .map(|i| ((i * 13) % 11) as f64 - 5.0)
+            .collect();
+        let mut cg = Cg::new(PrecondKind::Amg);
+        let solve = |cg: &mut Cg, a: &Csr| {
+            let mut x = vec![0.0; a.nrows];
+            let s = cg.solve(a, &b, &mut x, 1e-10, 1000);
+            assert!(s.converged);
+            s.iterations
+        };
+        let fresh = solve(&mut cg, &iso);
+        // The same matrix again: the kept hierarchy serves as well as a new one and stays.
+        assert!(solve(&mut cg, &iso) <= fresh + 1);
+        assert!(cg.kept.is_some());
+        // Strongly anisotropic couplings: the hierarchy of the isotropic matrix is a poor fit.
+        let stale = solve(&mut cg, &aniso);
+        assert!(stale as f64 > STALE_RATIO * fresh as f64 + STALE_SLACK as f64);
+        assert!(
+            cg.kept.is_none(),
+            "kept after {stale} iterations (fresh {fresh})"
+        );
+        // The next solve builds a hierarchy for the anisotropic matrix and needs far fewer.
+        let rebuilt = solve(&mut cg, &aniso);
+        assert!(rebuilt < stale, "{rebuilt} against {stale}");
+        assert!(cg.kept.is_some());
     }
 
     #[test]
