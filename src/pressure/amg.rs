@@ -765,34 +765,13 @@ fn diagonal_and_gershgorin(a: &Csr) -> (Vec<f64>, f64) {
 }
 
 /// `inv_diag ← 1 / a_ii` (1 where the diagonal vanishes) and the Gershgorin bound of
-/// `ρ(D⁻¹A)`, in one pass over `a` that writes nothing else: the refresh of an additive finest
+/// `ρ(D⁻¹A)`, reading `a` once and writing no copy of it: the refresh of an additive finest
 /// level. The same values as [`Csr32::assign_finest`] computes.
 fn inverse_diagonal_and_gershgorin(a: &Csr, inv_diag: &mut Vec<f64>) -> f64 {
-    inv_diag.resize(a.nrows, 0.0);
-    let bound = inv_diag
-        .par_chunks_mut(ROW_CHUNK)
-        .enumerate()
-        .map(|(c, chunk)| {
-            let mut bound: f64 = 0.0;
-            for (k, di) in chunk.iter_mut().enumerate() {
-                let i = c * ROW_CHUNK + k;
-                let (cols, vals) = a.row(i);
-                let (mut diag, mut sum) = (0.0, 0.0);
-                for (&j, &v) in cols.iter().zip(vals) {
-                    sum += v.abs();
-                    if j as usize == i {
-                        diag = v;
-                    }
-                }
-                *di = if diag != 0.0 { 1.0 / diag } else { 1.0 };
-                if diag != 0.0 {
-                    bound = bound.max(sum / diag.abs());
-                }
-            }
-            bound
-        })
-        .reduce(|| 0.0, f64::max);
-    if bound > 0.0 { bound } else { 1.0 }
+    let (diag, bound) = diagonal_and_gershgorin(a);
+    inv_diag.clear();
+    inv_diag.extend(diag.iter().map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 }));
+    bound
 }
 
 /// Strength of connection: `j ≠ i` is a strong neighbour of `i` when
