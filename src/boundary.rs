@@ -66,28 +66,6 @@ pub fn add_block(
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn block_and_tank_counts() {
-        let mut p = Particles::default();
-        add_block(&mut p, 0.01, [0.0, 0.1], [0.0, 0.2], |_| false);
-        assert_eq!(p.count(Kind::Fluid), 200);
-        add_tank(&mut p, 0.01, 0.021, 0.1, 0.2);
-        assert_eq!(dummy_layers(0.01, 0.021), 2);
-        // Wall layer: floor 12 + two sides of 20.
-        assert_eq!(p.count(Kind::Wall), 12 + 40);
-        // No two particles coincide.
-        for a in 0..p.len() {
-            for b in 0..a {
-                assert!((p.pos[a] - p.pos[b]).norm() > 0.5 * 0.01);
-            }
-        }
-    }
-}
-
 /// Keeps fluid particles inside the tank: a fluid particle found beyond an inner wall face
 /// (x < 0 or x > width below the wall top, or y < 0) is reflected back across the face and
 /// loses the velocity component that carried it out. (Reflection rather than projection onto
@@ -126,4 +104,26 @@ pub fn keep_inside_tank(p: &mut Particles, width: Real, height: Real) -> usize {
         n += hit as usize;
     }
     n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn block_and_tank_counts() {
+        let mut p = Particles::default();
+        add_block(&mut p, 0.01, [0.0, 0.1], [0.0, 0.2], |_| false);
+        assert_eq!(p.count(Kind::Fluid), 200);
+        add_tank(&mut p, 0.01, 0.021, 0.1, 0.2);
+        assert_eq!(dummy_layers(0.01, 0.021), 2);
+        // Wall layer: floor 12 + two sides of 20.
+        assert_eq!(p.count(Kind::Wall), 12 + 40);
+        // No two particles coincide.
+        for a in 0..p.len() {
+            for b in 0..a {
+                assert!((p.pos[a] - p.pos[b]).norm() > 0.5 * 0.01);
+            }
+        }
+    }
 }

@@ -302,12 +302,13 @@ impl Simulation {
         let level = self.case.surface_level();
         let b = &self.bodies.list[0];
         let (y1, v1) = (b.keel_world().y, b.v.y);
-        if let (None, Some((y0, v0))) = (self.t_entry, before) {
-            if y0 > level && y1 <= level {
-                let s = (y0 - level) / (y0 - y1);
-                self.t_entry = Some(self.t - dt + s * dt);
-                self.v_entry = Some(-(v0 + s * (v1 - v0)));
-            }
+        if let (None, Some((y0, v0))) = (self.t_entry, before)
+            && y0 > level
+            && y1 <= level
+        {
+            let s = (y0 - level) / (y0 - y1);
+            self.t_entry = Some(self.t - dt + s * dt);
+            self.v_entry = Some(-(v0 + s * (v1 - v0)));
         }
         for (k, s) in b.sensors.iter().enumerate() {
             let p = b.sensor_pressure(s, &self.particles, 0);
@@ -629,11 +630,9 @@ impl Simulation {
         let mut progress = Progress::new(opts.progress, self.t, end);
         let start = Instant::now();
         let mut result = Ok(());
-        if first_frame {
-            if let Some(f) = frames.as_mut() {
-                f.write(self.t, &self.particles).map_err(io)?;
-                next_frame += every;
-            }
+        if first_frame && let Some(f) = frames.as_mut() {
+            f.write(self.t, &self.particles).map_err(io)?;
+            next_frame += every;
         }
         let checkpoint =
             |sim: &Simulation, frames: &Option<FrameIndex>, next_frame: Real, rows: u64| {
@@ -652,18 +651,19 @@ impl Simulation {
             }
             series.row(&self.row()).map_err(io)?;
             rows += 1;
-            if let Some(f) = frames.as_mut() {
-                if self.t >= next_frame - 1e-9 * dt_max {
-                    f.write(self.t, &self.particles).map_err(io)?;
-                    next_frame += every;
-                }
+            if let Some(f) = frames.as_mut()
+                && self.t >= next_frame - 1e-9 * dt_max
+            {
+                f.write(self.t, &self.particles).map_err(io)?;
+                next_frame += every;
             }
             progress.update(self.stepper.steps, self.t);
             let interrupted = opts
                 .interrupt
                 .as_ref()
                 .is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst));
-            if opts.checkpoint_every > 0 && self.stepper.steps % opts.checkpoint_every == 0 {
+            if opts.checkpoint_every > 0 && self.stepper.steps.is_multiple_of(opts.checkpoint_every)
+            {
                 checkpoint_due = true;
             }
             // Checkpoints are taken only where the pressure preconditioner is rebuilt (at most

@@ -156,8 +156,8 @@ impl Stepper {
     /// Whether the pressure preconditioner is rebuilt at the coming step: every
     /// [`PRECONDITIONER_EVERY`] steps and whenever particles are reordered.
     pub fn rebuild_due(&self) -> bool {
-        self.steps % PRECONDITIONER_EVERY == 0
-            || (self.reorder_every > 0 && self.steps % self.reorder_every as u64 == 0)
+        self.steps.is_multiple_of(PRECONDITIONER_EVERY)
+            || (self.reorder_every > 0 && self.steps.is_multiple_of(self.reorder_every as u64))
     }
 
     /// A stepper for a checked case.
@@ -243,7 +243,7 @@ impl Stepper {
 
         // 3. Neighbours at r*, after reordering particles by cell now and then (memory
         //    locality).
-        if self.reorder_every > 0 && self.steps % self.reorder_every as u64 == 0 {
+        if self.reorder_every > 0 && self.steps.is_multiple_of(self.reorder_every as u64) {
             let perm = neighbors::cell_order(p, r.re.max(r.re_lap))?;
             p.permute(&perm);
         }

@@ -250,7 +250,7 @@ fn resumed_run_matches_uninterrupted_run() {
         })
         .unwrap()
         .steps;
-    assert!(steps > 30 && steps % 15 != 0, "{steps} steps");
+    assert!(steps > 30 && !steps.is_multiple_of(15), "{steps} steps");
     // Same run with checkpoints every 15 steps: the last one comes before the end.
     Simulation::new(case())
         .run(&RunOptions {

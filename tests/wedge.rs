@@ -35,10 +35,10 @@ fn run_after_entry(case: Case, t_after: f64) -> (Simulation, Vec<Vec<f64>>) {
     loop {
         sim.step().unwrap();
         rows.push(sim.row());
-        if let Some(te) = sim.t_entry {
-            if sim.t >= te + t_after {
-                break;
-            }
+        if let Some(te) = sim.t_entry
+            && sim.t >= te + t_after
+        {
+            break;
         }
         assert!(sim.t < 1.0, "no entry");
     }
