@@ -72,9 +72,11 @@
 //! the CG iterations.
 //!
 //! **Reuse.** A hierarchy built for one step's matrix is reused for the next steps' matrices
-//! (see `solver`). [`Preconditioner::refresh`] then gives the finest level the current matrix,
-//! its diagonal and its Gershgorin bound, and keeps the transfers and the coarse operators
-//! (the Galerkin products of the matrix it was built for). The V-cycle stays symmetric
+//! (see `solver`). [`Preconditioner::refresh`] then gives the finest level the current matrix
+//! (a multiplicative finest level; an additive one stores none), its diagonal and its
+//! Gershgorin bound, and keeps the transfers and the coarse operators (the Galerkin products
+//! of the matrix it was built for). With an additive finest level the preconditioner stays
+//! SPD for the same reason as when it is new. The V-cycle stays symmetric
 //! positive definite: with a convergent smoother for the current matrix and any SPD coarse
 //! operator, `M⁻¹ = S̄ + (I − SᵀA) P A_c⁻¹ Pᵀ (I − A S)`, `S̄` the symmetrised smoother, is a sum
 //! of an SPD and a positive semidefinite part. Measured on the wedge impact at 125 000
@@ -658,8 +660,8 @@ impl Amg {
 }
 
 impl Preconditioner for Amg {
-    /// The finest level takes the new matrix, its diagonal and its spectral bound; the
-    /// transfers and the coarse levels are kept.
+    /// The finest level takes the new matrix (when it stores one), its diagonal and its
+    /// spectral bound; the transfers and the coarse levels are kept.
     fn refresh(&mut self, a: &Csr) {
         let fine = &mut self.levels[0];
         assert_eq!(
