@@ -579,14 +579,7 @@ impl Amg {
             for_rows(x, |i| omega * lev.inv_diag[i] * b[i] + tr.p.row_dot(i, xc));
             return;
         }
-        let extra = if l > 0 {
-            std::env::var("MPS_CE")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(self.coarse_extra)
-        } else {
-            0
-        };
+        let extra = if l > 0 { self.coarse_extra } else { 0 };
         self.smooth(lev, b, x, t, s, self.presmooth, extra, true);
         residual(&lev.a, b, x, t);
         let (w, rest) = deeper.split_first_mut().expect("work for every level");
