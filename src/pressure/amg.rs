@@ -454,7 +454,7 @@ impl Amg {
             }
             Finest::Additive => (coarsen(a, 0, opts, &knobs), Csr32::shape_of(a)),
         };
-        if setup.next.is_none() && a32.nnz() == 0 {
+        if opts.finest == Finest::Additive && setup.next.is_none() {
             a32 = Csr32::from_csr(a);
         }
         let mut coarsest: Option<Csr> = None;
@@ -661,7 +661,8 @@ impl Preconditioner for Amg {
             a.nrows, fine.a.nrows,
             "refresh with a matrix of another size"
         );
-        fine.rho = if fine.a.nnz() == 0 && fine.transfer.is_some() {
+        // An additive finest level stores no copy of the matrix unless it is also the coarsest.
+        fine.rho = if self.finest == Finest::Additive && fine.transfer.is_some() {
             inverse_diagonal_and_gershgorin(a, &mut fine.inv_diag)
         } else {
             fine.a.assign_finest(a, &mut fine.inv_diag)
@@ -733,40 +734,46 @@ fn coarsen(a: &Csr, l: usize, opts: &AmgOptions, knobs: &Knobs) -> LevelSetup {
 /// The diagonal of `a` and the Gershgorin bound `max_i Σ_j |a_ij| / |a_ii|` of `ρ(D⁻¹A)`,
 /// in one pass.
 fn diagonal_and_gershgorin(a: &Csr) -> (Vec<f64>, f64) {
-    let mut diag = vec![0.0; a.nrows];
-    let bound = diag
+    let mut diag = Vec::new();
+    let bound = map_diagonal_and_gershgorin(a, &mut diag, |d| d);
+    (diag, bound)
+}
+
+/// `inv_diag ← 1 / a_ii` (1 where the diagonal vanishes) and the Gershgorin bound of
+/// `ρ(D⁻¹A)`, reading `a` once and reusing the storage of `inv_diag`: the refresh of an
+/// additive finest level. The same values as [`Csr32::assign_finest`] computes.
+fn inverse_diagonal_and_gershgorin(a: &Csr, inv_diag: &mut Vec<f64>) -> f64 {
+    map_diagonal_and_gershgorin(a, inv_diag, |d| if d != 0.0 { 1.0 / d } else { 1.0 })
+}
+
+/// `out_i ← f(a_ii)` for every row and the Gershgorin bound of `ρ(D⁻¹A)` (1 if no row has
+/// a diagonal), in one parallel pass over `a`.
+fn map_diagonal_and_gershgorin(a: &Csr, out: &mut Vec<f64>, f: impl Fn(f64) -> f64 + Sync) -> f64 {
+    out.resize(a.nrows, 0.0);
+    let bound = out
         .par_chunks_mut(ROW_CHUNK)
         .enumerate()
         .map(|(c, chunk)| {
             let mut bound: f64 = 0.0;
-            for (k, d) in chunk.iter_mut().enumerate() {
+            for (k, o) in chunk.iter_mut().enumerate() {
                 let i = c * ROW_CHUNK + k;
                 let (cols, vals) = a.row(i);
-                let mut sum = 0.0;
+                let (mut d, mut sum) = (0.0, 0.0);
                 for (&j, &v) in cols.iter().zip(vals) {
                     sum += v.abs();
                     if j as usize == i {
-                        *d = v;
+                        d = v;
                     }
                 }
-                if *d != 0.0 {
+                if d != 0.0 {
                     bound = bound.max(sum / d.abs());
                 }
+                *o = f(d);
             }
             bound
         })
         .reduce(|| 0.0, f64::max);
-    (diag, if bound > 0.0 { bound } else { 1.0 })
-}
-
-/// `inv_diag ← 1 / a_ii` (1 where the diagonal vanishes) and the Gershgorin bound of
-/// `ρ(D⁻¹A)`, reading `a` once and writing no copy of it: the refresh of an additive finest
-/// level. The same values as [`Csr32::assign_finest`] computes.
-fn inverse_diagonal_and_gershgorin(a: &Csr, inv_diag: &mut Vec<f64>) -> f64 {
-    let (diag, bound) = diagonal_and_gershgorin(a);
-    inv_diag.clear();
-    inv_diag.extend(diag.iter().map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 }));
-    bound
+    if bound > 0.0 { bound } else { 1.0 }
 }
 
 /// Strength of connection: `j ≠ i` is a strong neighbour of `i` when

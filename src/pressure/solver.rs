@@ -327,26 +327,7 @@ mod tests {
 
     /// 5-point Poisson matrix on an m×m grid with Dirichlet boundary.
     fn poisson(m: usize) -> Csr {
-        let mut t = Vec::new();
-        for i in 0..m {
-            for j in 0..m {
-                let k = i * m + j;
-                t.push((k, k, 4.0));
-                if i > 0 {
-                    t.push((k, k - m, -1.0));
-                }
-                if i + 1 < m {
-                    t.push((k, k + m, -1.0));
-                }
-                if j > 0 {
-                    t.push((k, k - 1, -1.0));
-                }
-                if j + 1 < m {
-                    t.push((k, k + 1, -1.0));
-                }
-            }
-        }
-        Csr::from_triplets(m * m, m * m, &t)
+        anisotropic(m, 1.0)
     }
 
     #[test]
@@ -370,7 +351,8 @@ mod tests {
         }
     }
 
-    /// The 5-point matrix with the horizontal couplings scaled by `ax` (anisotropy).
+    /// The 5-point matrix with the horizontal couplings scaled by `ax` (anisotropy), Dirichlet
+    /// boundary.
     fn anisotropic(m: usize, ax: f64) -> Csr {
         let mut t = Vec::new();
         for i in 0..m {
