@@ -347,11 +347,7 @@ impl Csr32 {
     #[inline]
     fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
         let (lo, hi) = (self.indptr[i] as usize, self.indptr[i + 1] as usize);
-        self.indices[lo..hi]
-            .iter()
-            .zip(&self.values[lo..hi])
-            .map(|(&j, &a)| f64::from(a) * x[j as usize])
-            .sum()
+        super::csr::sparse_dot(&self.indices[lo..hi], &self.values[lo..hi], x)
     }
 
     /// y = A x, rows in parallel.

@@ -125,7 +125,7 @@ impl Csr {
     #[inline]
     pub fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
         let (c, v) = self.row(i);
-        c.iter().zip(v).map(|(j, a)| a * x[*j as usize]).sum()
+        sparse_dot(c, v, x)
     }
 
     /// The transpose, in CSR form (columns sorted).
@@ -158,6 +158,28 @@ impl Csr {
             values,
         }
     }
+}
+
+/// `Σ_k v_k x[c_k]`, the product of one sparse row with a dense vector, summed in two
+/// interleaved partial sums (even and odd positions, added at the end): a fixed order, so the
+/// result does not depend on the number of threads. One running sum makes each row a chain of
+/// dependent additions whose latency, not the memory traffic, sets the speed of the products
+/// with the short rows of the pressure matrix and its AMG levels; two chains halve that (the
+/// kept-hierarchy CG solve of the mid-impact wedge step −13 %, four chains gained less;
+/// BENCHMARKS.md).
+#[inline]
+pub fn sparse_dot<T: Copy + Into<f64>>(c: &[u32], v: &[T], x: &[f64]) -> f64 {
+    let mut s = [0.0f64; 2];
+    let (cc, vc) = (c.chunks_exact(2), v.chunks_exact(2));
+    let (cr, vr) = (cc.remainder(), vc.remainder());
+    for (c2, v2) in cc.zip(vc) {
+        s[0] += v2[0].into() * x[c2[0] as usize];
+        s[1] += v2[1].into() * x[c2[1] as usize];
+    }
+    if let (Some(j), Some(a)) = (cr.first(), vr.first()) {
+        s[0] += (*a).into() * x[*j as usize];
+    }
+    s[0] + s[1]
 }
 
 /// Dot product, summed in fixed-size chunks in a fixed order so the result does not depend on
