@@ -50,26 +50,34 @@
 //! polynomial) coarsest solve, `M⁻¹` is symmetric, and positive definite because the smoothers
 //! are convergent, so it is a valid CG preconditioner.
 //!
-//! **The finest level additive** (default, [`Finest::Additive`]): the cycle above runs from
-//! level 1 down, and the finest level only adds a diagonal term,
+//! **The finest levels additive** ([`AmgOptions::additive_levels`], default 2): on the first
+//! levels the cycle above is replaced by a diagonal term plus the coarse correction,
 //! ```text
-//! z = ω_a D₀⁻¹ r + P₀ M₁⁻¹ R₀ r        ω_a = 2 w / ρ̂₀, w = AmgOptions::additive_weight
+//! M_ℓ⁻¹ r = ω_ℓ D_ℓ⁻¹ r + P_ℓ M_{ℓ+1}⁻¹ R_ℓ r     ω_ℓ = 2 w / ρ̂_ℓ, w = AmgOptions::additive_weight
 //! ```
-//! which costs no product with the finest matrix (the V-cycle on the finest level costs two,
-//! and CG its own third). The sum of an SPD diagonal and an SPSD coarse term is SPD. On the
-//! pressure matrices CG then needs more iterations (20 against 12.5 at the wedge's impact) at
-//! about half the cost each, and the solve is 10–15 % faster (BENCHMARKS.md): the coarse
-//! levels remove the smooth part of the error, the diagonal term acts on the high-frequency
-//! part as one Jacobi sweep would, and CG makes up for what the two terms miss apart.
+//! for ℓ < `additive_levels`, and the V-cycle runs from level `additive_levels` down. An
+//! additive level costs no product with its own matrix (a V-cycle level costs two, and on the
+//! finest level CG adds its own third), so it stores no copy of it. By induction from the
+//! coarsest level up, each `M_ℓ⁻¹` is SPD: an SPD diagonal plus `P M⁻¹ Pᵀ`, positive
+//! semidefinite. The coarse levels remove the smooth part of the error, the diagonal terms act
+//! on the high-frequency part as one Jacobi sweep would, and CG makes up for what the terms
+//! miss apart. On the pressure matrices CG needs more iterations than with the V-cycle
+//! throughout at a fraction of the cost each (mid-impact wedge step: 12 iterations with the
+//! V-cycle throughout, 20 with the finest level additive, 24 with the two finest levels
+//! additive; the solve 10–15 % and then another 15–18 % faster; BENCHMARKS.md). With the
+//! finest level additive, the iteration count no longer depends on how well the coarser
+//! levels are smoothed (20 iterations with Jacobi(1), Jacobi(2), Chebyshev(2) or (3) below):
+//! the finest level's diagonal term sets it, so the work below was cut instead.
 //!
 //! * Damped Jacobi (default): `x ← x + ω_ℓ D⁻¹ (b − A x)` with `ω_ℓ = 2ω / ρ̂_ℓ`,
 //!   `ω` = [`AmgOptions::smoother_omega`] (0.8: the weight for `ρ(D⁻¹A) = 2`).
 //! * Chebyshev of degree k: the Chebyshev iteration for `D⁻¹A` on `[0.3 ρ̂_ℓ, ρ̂_ℓ]`.
 //!
 //! `ρ̂_ℓ` is the Gershgorin bound `max_i Σ_j |a_ij| / |a_ii|` of `ρ(D⁻¹A_ℓ)`, a true upper bound,
-//! so `ω_ℓ ρ(D⁻¹A_ℓ) ≤ 2ω < 2`. Levels below the finest get one extra Jacobi sweep (one extra
-//! Chebyshev degree) before and after the correction: they are cheap and it saves 10–25 % of
-//! the CG iterations.
+//! so `ω_ℓ ρ(D⁻¹A_ℓ) ≤ 2ω < 2`. With the V-cycle throughout, an extra Jacobi sweep (or
+//! Chebyshev degree) on the levels below the finest saved 10–25 % of the CG iterations; with
+//! additive finest levels it saves none (24 iterations with 0, 1 or 2 extra sweeps on the
+//! wedge step) and is not made.
 //!
 //! **Reuse.** A hierarchy built for one step's matrix is reused for the next steps' matrices
 //! (see `solver`). [`Preconditioner::refresh`] then gives the finest level the current matrix
@@ -133,29 +141,17 @@ pub struct AmgOptions {
     pub smoother_omega: f64,
     /// The relaxation used on every level but the coarsest. Default [`Smoother::Jacobi`].
     pub smoother: Smoother,
-    /// How the finest level enters the cycle. Default [`Finest::Additive`].
-    pub finest: Finest,
-    /// Weight `w` of the finest level's diagonal term in [`Finest::Additive`]:
-    /// `ω_a = 2 w / ρ̂_0`. Default 1.2 (measured best of 1.0, 1.2 and 1.4 on the mid-impact
-    /// wedge step: 21.0, 20.2 and 20.1 CG iterations, the PPE solve fastest at 1.2).
+    /// How many of the finest levels enter additively, `M_ℓ⁻¹ r = ω_ℓ D_ℓ⁻¹ r + P_ℓ M_{ℓ+1}⁻¹
+    /// R_ℓ r` (see the module notes), the V-cycle running below them; 0 is the V-cycle
+    /// throughout. An additive level needs no product with its matrix and stores none (unless it
+    /// is the coarsest). Default 2 (mid-impact wedge step: 12, 20 and 24 CG iterations with 0, 1
+    /// and 2, the solve fastest with 2; 27 with 3, no faster).
+    pub additive_levels: usize,
+    /// Weight `w` of the additive levels' diagonal terms: `ω_ℓ = 2 w / ρ̂_ℓ`. Default 1.2
+    /// (measured best of 1.0, 1.2 and 1.4 on the finest level of the mid-impact wedge step: 21.0,
+    /// 20.2 and 20.1 CG iterations, the PPE solve fastest at 1.2; on level 1, weights 0.6, 0.8,
+    /// 1.0, 1.2, 1.5 gave 27, 25, 24, 24, 26).
     pub additive_weight: f64,
-}
-
-/// How the finest level enters the preconditioner.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Finest {
-    /// Like every other level: smoothing before and after the coarse-grid correction (the
-    /// V-cycle throughout). Two products with the finest matrix per application (the residual
-    /// after pre-smoothing and the post-smoothing sweep).
-    Multiplicative,
-    /// Additive on the finest level, `M⁻¹ r = ω_a D⁻¹ r + P M₁⁻¹ Pᵀ r` with `M₁⁻¹` the V-cycle
-    /// from level 1 down: no product with the finest matrix at all. The diagonal term is
-    /// symmetric positive definite and the coarse term symmetric positive semidefinite, so
-    /// `M⁻¹` is a valid CG preconditioner for any `ω_a > 0`. Weaker per application than
-    /// the multiplicative cycle (20.2 against 12.5 CG iterations on the mid-impact wedge step)
-    /// but half as dear (3.3 against 6.4 ms per iteration with CG's own product), so the solve
-    /// is faster (BENCHMARKS.md).
-    Additive,
 }
 
 /// Relaxation method of the V-cycle.
@@ -178,7 +174,7 @@ impl Default for AmgOptions {
             postsmooth: 1,
             smoother_omega: 0.8,
             smoother: Smoother::Jacobi,
-            finest: Finest::Additive,
+            additive_levels: 2,
             additive_weight: 1.2,
         }
     }
@@ -204,8 +200,9 @@ struct Knobs {
     lanczos_from_level: usize,
     /// Strength threshold on level `l` is `θ · theta_decay^l` (decay made no difference).
     theta_decay: f64,
-    /// Extra Chebyshev degree (or Jacobi sweeps) on levels `l ≥ 1` (14 instead of 17–19
-    /// iterations for ≈ 7 % more work per iteration).
+    /// Extra Chebyshev degree (or Jacobi sweeps) on the V-cycle's levels `l ≥ 1` (with the
+    /// V-cycle throughout: 14 instead of 17–19 iterations for ≈ 7 % more work per iteration;
+    /// with additive finest levels no fewer iterations).
     coarse_extra: usize,
 }
 
@@ -218,7 +215,7 @@ impl Default for Knobs {
             cheb_lower: 0.3,
             lanczos_from_level: 1,
             theta_decay: 1.0,
-            coarse_extra: 1,
+            coarse_extra: 0,
         }
     }
 }
@@ -370,8 +367,11 @@ impl Csr32 {
 
 /// One level of the hierarchy.
 struct Level {
-    /// The operator on this level, as the cycle stores it.
+    /// The operator on this level, as the cycle stores it (only its shape on an additive
+    /// level that is not the coarsest: the cycle never multiplies by it).
     a: Csr32,
+    /// Entries of the operator, stored or not.
+    nnz: usize,
     /// `1 / a_ii` (1 where the diagonal vanishes).
     inv_diag: Vec<f64>,
     /// Upper estimate `ρ̂` of `ρ(D⁻¹A)` on this level.
@@ -425,10 +425,8 @@ pub struct Amg {
     coarse_extra: usize,
     presmooth: usize,
     postsmooth: usize,
-    finest: Finest,
+    additive_levels: usize,
     additive_weight: f64,
-    /// Entries of the finest matrix.
-    nnz0: usize,
     work: Mutex<Vec<Work>>,
 }
 
@@ -441,18 +439,25 @@ impl Amg {
     fn build(a: &Csr, opts: &AmgOptions, knobs: Knobs) -> Amg {
         assert_eq!(a.nrows, a.ncols, "AMG needs a square matrix");
         let mut levels: Vec<Level> = Vec::new();
-        // A multiplicative finest level needs its own copy of `a`; the copy (memory bound)
-        // overlaps the sequential aggregation of the first level. An additive one uses only
-        // its diagonal (and the copy is made below if `a` turns out to be the coarsest level).
-        let (mut setup, mut a32) = match opts.finest {
-            Finest::Multiplicative => {
-                rayon::join(|| coarsen(a, 0, opts, &knobs), || Csr32::from_csr(a))
+        // A V-cycle level needs its own copy of its matrix; on the finest level the copy
+        // (memory bound) overlaps the sequential aggregation. An additive level uses only its
+        // diagonal (and the copy is made if the level turns out to be the coarsest).
+        let additive = |l: usize| l < opts.additive_levels;
+        let stored = |l: usize, setup: &LevelSetup, m: &Csr| {
+            if additive(l) && setup.next.is_some() {
+                Csr32::shape_of(m)
+            } else {
+                Csr32::from_csr(m)
             }
-            Finest::Additive => (coarsen(a, 0, opts, &knobs), Csr32::shape_of(a)),
         };
-        if opts.finest == Finest::Additive && setup.next.is_none() {
-            a32 = Csr32::from_csr(a);
-        }
+        let (mut setup, mut a32) = if additive(0) {
+            let setup = coarsen(a, 0, opts, &knobs);
+            let a32 = stored(0, &setup, a);
+            (setup, a32)
+        } else {
+            rayon::join(|| coarsen(a, 0, opts, &knobs), || Csr32::from_csr(a))
+        };
+        let mut nnz = a.nnz();
         let mut coarsest: Option<Csr> = None;
         loop {
             let (transfer, coarse_a) = match setup.next.take() {
@@ -467,14 +472,17 @@ impl Amg {
             };
             levels.push(Level {
                 a: a32,
+                nnz,
                 inv_diag: setup.inv_diag,
                 rho: setup.rho,
                 transfer,
             });
             match coarse_a {
                 Some(c) => {
-                    setup = coarsen(&c, levels.len(), opts, &knobs);
-                    a32 = Csr32::from_csr(&c);
+                    let l = levels.len();
+                    setup = coarsen(&c, l, opts, &knobs);
+                    a32 = stored(l, &setup, &c);
+                    nnz = c.nnz();
                     coarsest = Some(c);
                 }
                 None => break,
@@ -504,9 +512,8 @@ impl Amg {
             coarse_extra: knobs.coarse_extra,
             presmooth: opts.presmooth,
             postsmooth: opts.postsmooth,
-            finest: opts.finest,
+            additive_levels: opts.additive_levels,
             additive_weight: opts.additive_weight,
-            nnz0: a.nnz(),
             work: Mutex::new(Vec::new()),
         };
         amg.work = Mutex::new(amg.alloc_work());
@@ -518,11 +525,17 @@ impl Amg {
         self.levels.len()
     }
 
-    /// Operator complexity `Σ_ℓ nnz(A_ℓ) / nnz(A_0)` (the finest matrix counted whether the
-    /// cycle stores a copy of it or not).
+    /// Operator complexity `Σ_ℓ nnz(A_ℓ) / nnz(A_0)` (every level counted whether the cycle
+    /// stores a copy of its matrix or not).
     pub fn operator_complexity(&self) -> f64 {
-        let coarse: usize = self.levels[1..].iter().map(|l| l.a.nnz()).sum();
-        (self.nnz0 + coarse) as f64 / self.nnz0.max(1) as f64
+        let all: usize = self.levels.iter().map(|l| l.nnz).sum();
+        all as f64 / self.levels[0].nnz.max(1) as f64
+    }
+
+    /// Whether level `l` enters additively (it is one of the first `additive_levels` and not
+    /// the coarsest).
+    fn is_additive(&self, l: usize) -> bool {
+        l < self.additive_levels && self.levels[l].transfer.is_some()
     }
 
     /// Number of rows of each level, finest first.
@@ -537,11 +550,13 @@ impl Amg {
             .map(|(l, lev)| {
                 let n = lev.a.nrows;
                 let m = if l == 0 { 0 } else { n };
+                // An additive level needs no scratch.
+                let scratch = if self.is_additive(l) { 0 } else { n };
                 Work {
                     b: vec![0.0; m],
                     x: vec![0.0; m],
-                    t: vec![0.0; n],
-                    s: vec![0.0; n],
+                    t: vec![0.0; scratch],
+                    s: vec![0.0; scratch],
                 }
             })
             .collect()
@@ -565,11 +580,11 @@ impl Amg {
             self.coarse_solve(lev, b, x, t);
             return;
         };
-        if l == 0 && self.finest == Finest::Additive {
-            // x = ω_a D⁻¹ b + P M₁⁻¹ R b, the last two terms in one pass.
+        if self.is_additive(l) {
+            // x = ω_ℓ D⁻¹ b + P M_{ℓ+1}⁻¹ R b, the last two terms in one pass.
             let (w, rest) = deeper.split_first_mut().expect("work for every level");
             tr.r.matvec(b, &mut w.b);
-            self.vcycle(1, &w.b, &mut w.x, &mut w.t, &mut w.s, rest);
+            self.vcycle(l + 1, &w.b, &mut w.x, &mut w.t, &mut w.s, rest);
             let omega = 2.0 * self.additive_weight / lev.rho;
             let xc = &w.x;
             for_rows(x, |i| omega * lev.inv_diag[i] * b[i] + tr.p.row_dot(i, xc));
@@ -652,13 +667,15 @@ impl Preconditioner for Amg {
     /// The finest level takes the new matrix (when it stores one), its diagonal and its
     /// spectral bound; the transfers and the coarse levels are kept.
     fn refresh(&mut self, a: &Csr) {
-        let fine = &mut self.levels[0];
         assert_eq!(
-            a.nrows, fine.a.nrows,
+            a.nrows, self.levels[0].a.nrows,
             "refresh with a matrix of another size"
         );
         // An additive finest level stores no copy of the matrix unless it is also the coarsest.
-        fine.rho = if self.finest == Finest::Additive && fine.transfer.is_some() {
+        let additive = self.is_additive(0);
+        let fine = &mut self.levels[0];
+        fine.nnz = a.nnz();
+        fine.rho = if additive {
             inverse_diagonal_and_gershgorin(a, &mut fine.inv_diag)
         } else {
             fine.a.assign_finest(a, &mut fine.inv_diag)
@@ -1651,22 +1668,26 @@ mod tests {
     #[test]
     fn amg_cg_converges_much_faster_than_jacobi() {
         // The regular lattice and an irregular (jittered) particle cloud.
-        for (a, finest) in [
-            (lattice(120), Finest::Additive),
-            (particles(120, 0.3), Finest::Additive),
-            (lattice(120), Finest::Multiplicative),
-            (particles(120, 0.3), Finest::Multiplicative),
+        for (a, additive_levels) in [
+            (lattice(120), 2),
+            (particles(120, 0.3), 2),
+            (lattice(120), 1),
+            (particles(120, 0.3), 1),
+            (lattice(120), 0),
+            (particles(120, 0.3), 0),
         ] {
             let b = lcg_vector(a.nrows, 7);
             let opts = AmgOptions {
-                finest,
+                additive_levels,
                 ..AmgOptions::default()
             };
             let amg = Amg::new(&a, &opts);
             let (x, it_amg) = pcg(&a, &b, &amg, 1e-8, 1000);
             let (_, it_jac) = pcg(&a, &b, &Jacobi::new(&a), 1e-8, 5000);
             let res = relative_residual(&a, &b, &x);
-            eprintln!("AMG ({finest:?}) {it_amg} iterations, Jacobi {it_jac}, residual {res:.2e}");
+            eprintln!(
+                "AMG ({additive_levels} additive) {it_amg} iterations, Jacobi {it_jac}, residual {res:.2e}"
+            );
             assert!(it_amg < 40, "AMG-CG took {it_amg} iterations");
             assert!(5 * it_amg <= it_jac, "AMG {it_amg} vs Jacobi {it_jac}");
             assert!(res <= 1e-8, "residual {res}");
@@ -1674,20 +1695,26 @@ mod tests {
     }
 
     #[test]
-    fn an_additive_finest_level_stores_no_copy_and_refreshes_like_a_full_one() {
-        let a = particles(40, 0.3);
+    fn additive_levels_store_no_copy_and_refresh_like_full_ones() {
+        let a = particles(60, 0.3);
         let mut b = a.clone();
         for (k, v) in b.values.iter_mut().enumerate() {
             *v *= 1.0 + 0.01 * ((k % 7) as f64);
         }
-        let opts = |finest| AmgOptions {
-            finest,
+        let opts = |additive_levels| AmgOptions {
+            additive_levels,
             coarse_size: 50,
             ..AmgOptions::default()
         };
-        let mut add = Amg::new(&a, &opts(Finest::Additive));
-        let mut mul = Amg::new(&a, &opts(Finest::Multiplicative));
+        let mut add = Amg::new(&a, &opts(2));
+        let mut mul = Amg::new(&a, &opts(0));
+        assert!(add.levels() >= 3, "{:?}", add.level_sizes());
         assert_eq!(add.levels[0].a.nnz(), 0);
+        assert_eq!(add.levels[1].a.nnz(), 0);
+        // Below the additive levels (here the coarsest level) the operators are stored.
+        let last = add.levels() - 1;
+        assert!(add.levels[last].a.nnz() > 0);
+        assert_eq!(add.levels[last].a.nnz(), mul.levels[last].a.nnz());
         assert_eq!(mul.levels[0].a.nnz(), a.nnz());
         assert_eq!(add.operator_complexity(), mul.operator_complexity());
         add.refresh(&b);
@@ -1697,56 +1724,32 @@ mod tests {
         assert_eq!(add.levels[0].inv_diag, mul.levels[0].inv_diag);
         // A matrix small enough to be its own coarsest level keeps its copy (the exact solve).
         let small = lattice(5);
-        assert_eq!(
-            Amg::new(&small, &opts(Finest::Additive)).levels[0].a.nnz(),
-            small.nnz()
-        );
+        assert_eq!(Amg::new(&small, &opts(2)).levels[0].a.nnz(), small.nnz());
     }
 
     #[test]
     fn amg_vcycle_is_symmetric_and_positive() {
-        for (a, smoother, sweeps, finest) in [
-            (lattice(60), Smoother::Jacobi, 1, Finest::Multiplicative),
-            (lattice(60), Smoother::Jacobi, 2, Finest::Multiplicative),
-            (
-                lattice(60),
-                Smoother::Chebyshev(2),
-                1,
-                Finest::Multiplicative,
-            ),
-            (
-                lattice(60),
-                Smoother::Chebyshev(3),
-                2,
-                Finest::Multiplicative,
-            ),
-            (
-                particles(60, 0.3),
-                Smoother::Jacobi,
-                1,
-                Finest::Multiplicative,
-            ),
-            (
-                particles(60, 0.3),
-                Smoother::Chebyshev(2),
-                1,
-                Finest::Multiplicative,
-            ),
-            (lattice(60), Smoother::Jacobi, 1, Finest::Additive),
-            (particles(60, 0.3), Smoother::Jacobi, 1, Finest::Additive),
-            (
-                particles(60, 0.3),
-                Smoother::Chebyshev(2),
-                1,
-                Finest::Additive,
-            ),
+        for (a, smoother, sweeps, additive_levels) in [
+            (lattice(60), Smoother::Jacobi, 1, 0),
+            (lattice(60), Smoother::Jacobi, 2, 0),
+            (lattice(60), Smoother::Chebyshev(2), 1, 0),
+            (lattice(60), Smoother::Chebyshev(3), 2, 0),
+            (particles(60, 0.3), Smoother::Jacobi, 1, 0),
+            (particles(60, 0.3), Smoother::Chebyshev(2), 1, 0),
+            (lattice(60), Smoother::Jacobi, 1, 1),
+            (particles(60, 0.3), Smoother::Jacobi, 1, 1),
+            (particles(60, 0.3), Smoother::Chebyshev(2), 1, 1),
+            (lattice(60), Smoother::Jacobi, 1, 2),
+            (particles(60, 0.3), Smoother::Jacobi, 1, 2),
+            (particles(60, 0.3), Smoother::Chebyshev(2), 1, 2),
+            (particles(60, 0.3), Smoother::Jacobi, 1, 3),
         ] {
             let opts = AmgOptions {
                 smoother,
                 presmooth: sweeps,
                 postsmooth: sweeps,
                 coarse_size: 50,
-                finest,
+                additive_levels,
                 ..AmgOptions::default()
             };
             let amg = Amg::new(&a, &opts);
@@ -1760,7 +1763,7 @@ mod tests {
             let scale = (dot(&mu, &mu) * dot(&v, &v)).sqrt();
             assert!(
                 (muv - umv).abs() <= 1e-10 * scale,
-                "{muv} vs {umv} ({smoother:?}, {finest:?})"
+                "{muv} vs {umv} ({smoother:?}, {additive_levels} additive)"
             );
             assert!(dot(&u, &mu) > 0.0);
             assert!(dot(&v, &mv) > 0.0);
@@ -1772,6 +1775,7 @@ mod tests {
         let a = lattice(10);
         let opts = AmgOptions {
             coarse_size: 10,
+            additive_levels: 0,
             ..AmgOptions::default()
         };
         let setup = coarsen(&a, 0, &opts, &Knobs::default());
@@ -2082,7 +2086,7 @@ mod tests {
                     configs.push((base.clone(), k0));
                     configs.push((
                         AmgOptions {
-                            finest: Finest::Multiplicative,
+                            additive_levels: 0,
                             ..base.clone()
                         },
                         k0,
@@ -2351,12 +2355,16 @@ mod tests {
             });
             for (l, lev) in amg.levels.iter().enumerate() {
                 let n = lev.a.nrows as f64;
-                // An additive finest level stores no copy of `a`.
-                let m = if lev.a.nnz() == 0 {
-                    a.clone()
-                } else {
-                    lev.a.to_csr()
-                };
+                // An additive level stores no copy of its matrix.
+                if lev.a.nnz() != lev.nnz {
+                    eprintln!(
+                        "level {l}: {} rows, {:.1} nnz/row (additive)",
+                        lev.a.nrows,
+                        lev.nnz as f64 / n
+                    );
+                    continue;
+                }
+                let m = lev.a.to_csr();
                 eprintln!(
                     "level {l}: {} rows, {:.1} nnz/row, P {:.2} nnz/row, Gershgorin {:.3}, \
                      Lanczos(40) {:.3}",

@@ -385,8 +385,9 @@ mod tests {
         let mut cg = Cg::new(PrecondKind::Amg);
         let solve = |cg: &mut Cg, a: &Csr| {
             let mut x = vec![0.0; a.nrows];
-            let s = cg.solve(a, &b, &mut x, 1e-10, 1000);
-            assert!(s.converged);
+            // The stale solve takes over a thousand iterations (1316 with the default AMG).
+            let s = cg.solve(a, &b, &mut x, 1e-10, 5000);
+            assert!(s.converged, "{s:?}");
             s.iterations
         };
         let fresh = solve(&mut cg, &iso);
