@@ -99,7 +99,7 @@
 //! The defaults were chosen by measurement at 350 × 350 (see the ignored test
 //! `amg_benchmark`), on the regular particle lattice and on jittered particle clouds.
 
-use super::csr::{Csr, ROW_CHUNK, dot, norm};
+use super::csr::{Csr, ROW_CHUNK, chunk_dot, dot, norm};
 use super::precond::Preconditioner;
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -269,6 +269,7 @@ impl Csr32 {
     }
 
     /// Number of stored entries.
+    #[cfg(test)]
     fn nnz(&self) -> usize {
         self.indices.len()
     }
@@ -581,13 +582,7 @@ impl Amg {
             return;
         };
         if self.is_additive(l) {
-            // x = ω_ℓ D⁻¹ b + P M_{ℓ+1}⁻¹ R b, the last two terms in one pass.
-            let (w, rest) = deeper.split_first_mut().expect("work for every level");
-            tr.r.matvec(b, &mut w.b);
-            self.vcycle(l + 1, &w.b, &mut w.x, &mut w.t, &mut w.s, rest);
-            let omega = 2.0 * self.additive_weight / lev.rho;
-            let xc = &w.x;
-            for_rows(x, |i| omega * lev.inv_diag[i] * b[i] + tr.p.row_dot(i, xc));
+            self.additive(l, b, x, deeper, false);
             return;
         }
         let extra = if l > 0 { self.coarse_extra } else { 0 };
@@ -598,6 +593,61 @@ impl Amg {
         self.vcycle(l + 1, &w.b, &mut w.x, &mut w.t, &mut w.s, rest);
         prolong_add(&tr.p, &w.x, x);
         self.smooth(lev, b, x, t, s, self.postsmooth, extra, false);
+    }
+
+    /// The additive level `l`: `x = ω_ℓ D⁻¹ b + P M_{ℓ+1}⁻¹ R b`, the last two terms in one
+    /// pass, which with `with_dot` also forms `b·x`, summed like [`dot`] (else 0 is returned).
+    fn additive(
+        &self,
+        l: usize,
+        b: &[f64],
+        x: &mut [f64],
+        deeper: &mut [Work],
+        with_dot: bool,
+    ) -> f64 {
+        let lev = &self.levels[l];
+        let tr = lev
+            .transfer
+            .as_ref()
+            .expect("an additive level has a coarser one");
+        let (w, rest) = deeper.split_first_mut().expect("work for every level");
+        tr.r.matvec(b, &mut w.b);
+        self.vcycle(l + 1, &w.b, &mut w.x, &mut w.t, &mut w.s, rest);
+        let omega = 2.0 * self.additive_weight / lev.rho;
+        let xc = &w.x;
+        let partial: Vec<f64> = x
+            .par_chunks_mut(ROW_CHUNK)
+            .enumerate()
+            .map(|(c, xs)| {
+                let base = c * ROW_CHUNK;
+                for (k, xi) in xs.iter_mut().enumerate() {
+                    let i = base + k;
+                    *xi = omega * lev.inv_diag[i] * b[i] + tr.p.row_dot(i, xc);
+                }
+                if with_dot {
+                    chunk_dot(&b[base..base + xs.len()], xs)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        partial.iter().sum()
+    }
+
+    /// Runs `f` with the preallocated work vectors; they serve one caller at a time, and a
+    /// concurrent caller gets its own (allocated) set instead of waiting.
+    fn with_work<R>(&self, f: impl FnOnce(&mut Work, &mut [Work]) -> R) -> R {
+        let mut fresh;
+        let mut guard = self.work.try_lock().ok();
+        let work: &mut Vec<Work> = match guard.as_deref_mut() {
+            Some(w) => w,
+            None => {
+                fresh = self.alloc_work();
+                &mut fresh
+            }
+        };
+        let (w0, deeper) = work.split_first_mut().expect("at least one level");
+        f(w0, deeper)
     }
 
     /// Applies `sweeps` smoothing steps to `A x = b`; with `zero_init` the incoming `x` is
@@ -686,19 +736,18 @@ impl Preconditioner for Amg {
     fn apply(&self, r: &[f64], z: &mut [f64]) {
         assert_eq!(r.len(), self.levels[0].a.nrows);
         assert_eq!(z.len(), r.len());
-        // The preallocated work vectors serve one caller at a time; a concurrent caller gets
-        // its own (allocated) set instead of waiting.
-        let mut fresh;
-        let mut guard = self.work.try_lock().ok();
-        let work: &mut Vec<Work> = match guard.as_deref_mut() {
-            Some(w) => w,
-            None => {
-                fresh = self.alloc_work();
-                &mut fresh
-            }
-        };
-        let (w0, deeper) = work.split_first_mut().expect("at least one level");
-        self.vcycle(0, r, z, &mut w0.t, &mut w0.s, deeper);
+        self.with_work(|w0, deeper| self.vcycle(0, r, z, &mut w0.t, &mut w0.s, deeper));
+    }
+
+    /// With the finest level additive, `r·z` is formed in the pass that writes `z`.
+    fn apply_dot(&self, r: &[f64], z: &mut [f64]) -> f64 {
+        if !self.is_additive(0) {
+            self.apply(r, z);
+            return dot(r, z);
+        }
+        assert_eq!(r.len(), self.levels[0].a.nrows);
+        assert_eq!(z.len(), r.len());
+        self.with_work(|_, deeper| self.additive(0, r, z, deeper, true))
     }
 }
 
@@ -1725,6 +1774,30 @@ mod tests {
         // A matrix small enough to be its own coarsest level keeps its copy (the exact solve).
         let small = lattice(5);
         assert_eq!(Amg::new(&small, &opts(2)).levels[0].a.nnz(), small.nnz());
+    }
+
+    #[test]
+    fn apply_dot_gives_the_product_of_apply_and_dot_bit_for_bit() {
+        let a = particles(60, 0.3);
+        let r = lcg_vector(a.nrows, 3);
+        for additive_levels in [0, 1, 2] {
+            let opts = AmgOptions {
+                additive_levels,
+                coarse_size: 50,
+                ..AmgOptions::default()
+            };
+            let amg = Amg::new(&a, &opts);
+            let (mut z1, mut z2) = (vec![0.0; a.nrows], vec![0.0; a.nrows]);
+            amg.apply(&r, &mut z1);
+            let d = amg.apply_dot(&r, &mut z2);
+            assert_eq!(z1, z2);
+            assert_eq!(d.to_bits(), dot(&r, &z1).to_bits());
+        }
+        let jac = Jacobi::new(&a);
+        let (mut z1, mut z2) = (vec![0.0; a.nrows], vec![0.0; a.nrows]);
+        jac.apply(&r, &mut z1);
+        assert_eq!(jac.apply_dot(&r, &mut z2).to_bits(), dot(&r, &z1).to_bits());
+        assert_eq!(z1, z2);
     }
 
     #[test]

@@ -189,9 +189,17 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let partial: Vec<f64> = a
         .par_chunks(ROW_CHUNK)
         .zip(b.par_chunks(ROW_CHUNK))
-        .map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>())
+        .map(|(x, y)| chunk_dot(x, y))
         .collect();
     partial.iter().sum()
+}
+
+/// `Σ a_i b_i` over one chunk of [`ROW_CHUNK`] entries, summed in order as [`dot`] sums each
+/// chunk: a pass that writes a chunk of one factor can form its share of a dot product with
+/// the same bits.
+#[inline]
+pub fn chunk_dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>()
 }
 
 /// Euclidean norm, thread-count independent like [`dot`].

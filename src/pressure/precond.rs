@@ -1,12 +1,20 @@
 //! Preconditioners for the Krylov solvers: z = M⁻¹ r with M ≈ A.
 
-use super::csr::{Csr, ROW_CHUNK};
+use super::csr::{Csr, ROW_CHUNK, chunk_dot, dot};
 use rayon::prelude::*;
 
 /// An approximate inverse of the pressure matrix, applied once per Krylov iteration.
 pub trait Preconditioner: Send + Sync {
     /// z ← M⁻¹ r. `z` has the length of `r`; its previous contents are overwritten.
     fn apply(&self, r: &[f64], z: &mut [f64]);
+
+    /// z ← M⁻¹ r, and returns r·z summed like [`dot`] (the same bits). A preconditioner whose
+    /// last pass writes `z` row by row overrides it to form the product in that pass, which
+    /// saves CG a pass over two vectors per iteration.
+    fn apply_dot(&self, r: &[f64], z: &mut [f64]) -> f64 {
+        self.apply(r, z);
+        dot(r, z)
+    }
 
     /// Adapts a preconditioner built for an earlier matrix to `a` (same size) where that is
     /// cheap, before it is reused for `a`. The default keeps it unchanged.
@@ -37,13 +45,21 @@ impl Preconditioner for Jacobi {
     }
 
     fn apply(&self, r: &[f64], z: &mut [f64]) {
-        z.par_chunks_mut(ROW_CHUNK)
+        self.apply_dot(r, z);
+    }
+
+    fn apply_dot(&self, r: &[f64], z: &mut [f64]) -> f64 {
+        let partial: Vec<f64> = z
+            .par_chunks_mut(ROW_CHUNK)
             .zip(r.par_chunks(ROW_CHUNK))
             .zip(self.inv_diag.par_chunks(ROW_CHUNK))
-            .for_each(|((zs, rs), ds)| {
+            .map(|((zs, rs), ds)| {
                 for ((zi, ri), di) in zs.iter_mut().zip(rs).zip(ds) {
                     *zi = ri * di;
                 }
-            });
+                chunk_dot(rs, zs)
+            })
+            .collect();
+        partial.iter().sum()
     }
 }

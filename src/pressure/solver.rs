@@ -89,18 +89,15 @@ fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
     norm(r)
 }
 
-/// x ← x + α p, r ← r − α q in one pass; returns ‖r‖, summed like [`dot`] (per chunk of
-/// [`ROW_CHUNK`] entries in order, then the chunks in order) so that it does not depend on the
-/// number of threads.
-fn update_solution(alpha: f64, p: &[f64], q: &[f64], x: &mut [f64], r: &mut [f64]) -> f64 {
-    let partial: Vec<f64> = x
+/// r ← r − α q; returns ‖r‖, summed like [`dot`] (per chunk of [`ROW_CHUNK`] entries in
+/// order, then the chunks in order) so that it does not depend on the number of threads.
+fn update_residual(alpha: f64, q: &[f64], r: &mut [f64]) -> f64 {
+    let partial: Vec<f64> = r
         .par_chunks_mut(ROW_CHUNK)
-        .zip(r.par_chunks_mut(ROW_CHUNK))
-        .zip(p.par_chunks(ROW_CHUNK).zip(q.par_chunks(ROW_CHUNK)))
-        .map(|((xs, rs), (ps, qs))| {
+        .zip(q.par_chunks(ROW_CHUNK))
+        .map(|(rs, qs)| {
             let mut s = 0.0;
-            for ((xi, ri), (pi, qi)) in xs.iter_mut().zip(rs.iter_mut()).zip(ps.iter().zip(qs)) {
-                *xi += alpha * pi;
+            for (ri, qi) in rs.iter_mut().zip(qs) {
                 *ri -= alpha * qi;
                 s += *ri * *ri;
             }
@@ -108,6 +105,19 @@ fn update_solution(alpha: f64, p: &[f64], q: &[f64], x: &mut [f64], r: &mut [f64
         })
         .collect();
     partial.iter().sum::<f64>().sqrt()
+}
+
+/// x ← x + α p, then p ← z + β p, in one pass.
+fn update_solution_and_direction(alpha: f64, beta: f64, z: &[f64], x: &mut [f64], p: &mut [f64]) {
+    x.par_chunks_mut(ROW_CHUNK)
+        .zip(p.par_chunks_mut(ROW_CHUNK))
+        .zip(z.par_chunks(ROW_CHUNK))
+        .for_each(|((xs, ps), zs)| {
+            for ((xi, pi), zi) in xs.iter_mut().zip(ps.iter_mut()).zip(zs) {
+                *xi += alpha * *pi;
+                *pi = zi + beta * *pi;
+            }
+        });
 }
 
 /// A kept preconditioner is dropped after a solve that needed more than
@@ -172,32 +182,27 @@ impl PressureSolver for Cg {
             v.resize(n, 0.0);
         }
         let mut rn = residual(a, b, x, r);
-        m.apply(r, z);
+        let mut rz = m.apply_dot(r, z);
         p.copy_from_slice(z);
-        let mut rz = dot(r, z);
         let mut it = 0;
+        // Each iteration: q = A p (with p·q), r ← r − α q, z = M⁻¹ r (with r·z), and then
+        // x ← x + α p and p ← z + β p in one pass; on convergence x takes its last step alone.
         while rn / bnorm > tol && it < max_iter {
             let pq = a.matvec_dot(p, q);
             if pq <= 0.0 || !pq.is_finite() {
                 break;
             }
             let alpha = rz / pq;
-            rn = update_solution(alpha, p, q, x, r);
+            rn = update_residual(alpha, q, r);
             it += 1;
-            if rn / bnorm <= tol {
+            if rn / bnorm <= tol || it == max_iter {
+                axpy(alpha, p, x);
                 break;
             }
-            m.apply(r, z);
-            let rz_new = dot(r, z);
+            let rz_new = m.apply_dot(r, z);
             let beta = rz_new / rz;
             rz = rz_new;
-            p.par_chunks_mut(ROW_CHUNK)
-                .zip(z.par_chunks(ROW_CHUNK))
-                .for_each(|(ps, zs)| {
-                    for (pi, zi) in ps.iter_mut().zip(zs) {
-                        *pi = zi + beta * *pi;
-                    }
-                });
+            update_solution_and_direction(alpha, beta, z, x, p);
         }
         // Report the true residual, not the recurrence's.
         let res = residual(a, b, x, r) / bnorm;
