@@ -77,6 +77,9 @@ pub struct BenchReport {
     pub ms_per_step: crate::simulation::PhaseMs,
     /// Median of the whole-step wall time over the timed steps (ms).
     pub median_step_ms: f64,
+    /// Of the PPE solve, milliseconds per step spent building the preconditioner (every few
+    /// steps) or refreshing the kept one (the other steps).
+    pub ppe_setup_ms: f64,
     /// Mean PPE iterations per timed step.
     pub ppe_iterations: f64,
     /// Relative residual the PPE is solved to.
@@ -209,6 +212,7 @@ pub fn run(case: Case, warmup: usize, steps: usize) -> Result<BenchReport, Strin
             total: ms(after.total(), before.total()),
         },
         median_step_ms: median,
+        ppe_setup_ms: ms(after.ppe_setup, before.ppe_setup),
         ppe_iterations: (sim.stepper.ppe_iterations_total - it_before) as f64 / n,
         ppe_tolerance: sim.case.pressure.tolerance,
         peak_memory_mb: peak,
@@ -228,11 +232,12 @@ impl std::fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "ms/step: neighbours {:.1}, operators {:.1}, PPE assembly {:.1}, PPE solve {:.1}, rest {:.1}; total {:.1} (median {:.1})",
+            "ms/step: neighbours {:.1}, operators {:.1}, PPE assembly {:.1}, PPE solve {:.1} (preconditioner {:.1}), rest {:.1}; total {:.1} (median {:.1})",
             m.neighbors,
             m.operators,
             m.ppe_assembly,
             m.ppe_solve,
+            self.ppe_setup_ms,
             m.rest,
             m.total,
             self.median_step_ms

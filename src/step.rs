@@ -51,6 +51,9 @@ pub struct Timings {
     pub assembly: f64,
     /// PPE solve (preconditioner set-up included).
     pub solve: f64,
+    /// Of `solve`, the preconditioner's set-up or refresh (reported by the benchmark; not
+    /// kept in checkpoints).
+    pub ppe_setup: f64,
     /// Everything else: updates, surface flags, checks.
     pub rest: f64,
 }
@@ -315,6 +318,7 @@ impl Stepper {
             .solver
             .solve(&sys.matrix, &sys.rhs, &mut x, self.tol, self.max_iter);
         lap(&mut self.timings.solve);
+        self.timings.ppe_setup += st.precond_seconds;
 
         // 6. Scatter, Dirichlet values, negative pressures.
         let clamp = self.clamp;

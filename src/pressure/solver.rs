@@ -13,6 +13,7 @@ use super::amg::{Amg, AmgOptions};
 use super::csr::{Csr, ROW_CHUNK, axpy, dot, norm};
 use super::precond::{Jacobi, Preconditioner};
 use rayon::prelude::*;
+use std::time::Instant;
 
 /// Outcome of one pressure solve.
 #[derive(Clone, Copy, Debug, Default)]
@@ -23,6 +24,9 @@ pub struct SolveStats {
     pub residual: f64,
     /// Whether the tolerance was reached.
     pub converged: bool,
+    /// Wall time spent building the preconditioner, or refreshing a kept one, for this solve
+    /// (s).
+    pub precond_seconds: f64,
 }
 
 impl SolveStats {
@@ -31,6 +35,7 @@ impl SolveStats {
         iterations: 0,
         residual: 0.0,
         converged: true,
+        precond_seconds: 0.0,
     };
 }
 
@@ -176,7 +181,9 @@ impl PressureSolver for Cg {
             return SolveStats::EXACT;
         };
         let fresh = !matches!(&self.kept, Some((n, _)) if *n == a.nrows);
+        let clock = Instant::now();
         let m = preconditioner(&mut self.kept, self.precond, a);
+        let precond_seconds = clock.elapsed().as_secs_f64();
         let [r, z, q, p] = &mut self.work;
         for v in [&mut *r, &mut *z, &mut *q, &mut *p] {
             v.resize(n, 0.0);
@@ -215,6 +222,7 @@ impl PressureSolver for Cg {
             iterations: it,
             residual: res,
             converged: res <= tol * 10.0 && res.is_finite(),
+            precond_seconds,
         }
     }
 }
@@ -268,7 +276,9 @@ impl PressureSolver for BiCgStab {
         let Some(bnorm) = nonzero_rhs(b, x) else {
             return SolveStats::EXACT;
         };
+        let clock = Instant::now();
         let m = preconditioner(&mut self.kept, self.precond, a);
+        let precond_seconds = clock.elapsed().as_secs_f64();
         let mut r = vec![0.0; n];
         let mut rn = residual(a, b, x, &mut r);
         let r0 = r.clone();
@@ -322,6 +332,7 @@ impl PressureSolver for BiCgStab {
             iterations: it,
             residual: res,
             converged: res <= tol * 10.0 && res.is_finite(),
+            precond_seconds,
         }
     }
 }
