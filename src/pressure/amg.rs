@@ -284,63 +284,6 @@ impl Csr32 {
         }
     }
 
-    /// [`Csr32::assign`] for the finest level, with what [`diagonal_and_gershgorin`] gives
-    /// computed in the same pass over `a`: `inv_diag` becomes `1 / a_ii` (1 where the diagonal
-    /// vanishes) and the Gershgorin bound of `ρ(D⁻¹A)` is returned.
-    fn assign_finest(&mut self, a: &Csr, inv_diag: &mut Vec<f64>) -> f64 {
-        assert!(
-            a.nnz() <= u32::MAX as usize,
-            "too many entries for 32-bit row pointers"
-        );
-        let n = a.nrows;
-        self.nrows = n;
-        self.ncols = a.ncols;
-        self.indptr.clear();
-        self.indptr.extend(a.indptr.iter().map(|&p| p as u32));
-        self.indices.resize(a.nnz(), 0);
-        self.values.resize(a.nnz(), 0.0);
-        inv_diag.resize(n, 0.0);
-        // Disjoint output slices, one per chunk of rows.
-        let mut pieces = Vec::with_capacity(n.div_ceil(ROW_CHUNK));
-        let (mut irest, mut vrest) = (&mut self.indices[..], &mut self.values[..]);
-        for (c, d) in inv_diag.chunks_mut(ROW_CHUNK).enumerate() {
-            let lo = c * ROW_CHUNK;
-            let len = a.indptr[lo + d.len()] - a.indptr[lo];
-            let (ih, it) = std::mem::take(&mut irest).split_at_mut(len);
-            let (vh, vt) = std::mem::take(&mut vrest).split_at_mut(len);
-            pieces.push((lo, d, ih, vh));
-            irest = it;
-            vrest = vt;
-        }
-        let bound = pieces
-            .into_par_iter()
-            .map(|(lo, d, is, vs)| {
-                let base = a.indptr[lo];
-                is.copy_from_slice(&a.indices[base..base + is.len()]);
-                let mut bound: f64 = 0.0;
-                for (k, di) in d.iter_mut().enumerate() {
-                    let i = lo + k;
-                    let (p0, p1) = (a.indptr[i], a.indptr[i + 1]);
-                    let (mut diag, mut sum) = (0.0, 0.0);
-                    for p in p0..p1 {
-                        let v = a.values[p];
-                        vs[p - base] = v as f32;
-                        sum += v.abs();
-                        if a.indices[p] as usize == i {
-                            diag = v;
-                        }
-                    }
-                    *di = if diag != 0.0 { 1.0 / diag } else { 1.0 };
-                    if diag != 0.0 {
-                        bound = bound.max(sum / diag.abs());
-                    }
-                }
-                bound
-            })
-            .reduce(|| 0.0, f64::max);
-        if bound > 0.0 { bound } else { 1.0 }
-    }
-
     /// (A x)_i for one row.
     #[inline]
     fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
@@ -725,11 +668,10 @@ impl Preconditioner for Amg {
         let additive = self.is_additive(0);
         let fine = &mut self.levels[0];
         fine.nnz = a.nnz();
-        fine.rho = if additive {
-            inverse_diagonal_and_gershgorin(a, &mut fine.inv_diag)
-        } else {
-            fine.a.assign_finest(a, &mut fine.inv_diag)
-        };
+        fine.rho = inverse_diagonal_and_gershgorin(a, &mut fine.inv_diag);
+        if !additive {
+            fine.a.assign(a);
+        }
     }
 
     /// z ← M⁻¹ r: one V-cycle from a zero initial guess.
@@ -802,8 +744,8 @@ fn diagonal_and_gershgorin(a: &Csr) -> (Vec<f64>, f64) {
 }
 
 /// `inv_diag ← 1 / a_ii` (1 where the diagonal vanishes) and the Gershgorin bound of
-/// `ρ(D⁻¹A)`, reading `a` once and reusing the storage of `inv_diag`: the refresh of an
-/// additive finest level. The same values as [`Csr32::assign_finest`] computes.
+/// `ρ(D⁻¹A)`, reading `a` once and reusing the storage of `inv_diag`: the refresh of the
+/// finest level.
 fn inverse_diagonal_and_gershgorin(a: &Csr, inv_diag: &mut Vec<f64>) -> f64 {
     map_diagonal_and_gershgorin(a, inv_diag, |d| if d != 0.0 { 1.0 / d } else { 1.0 })
 }
