@@ -190,13 +190,20 @@ struct Knobs {
     /// Lanczos steps for the smoother's `ρ(D⁻¹A)`; 0 selects the Gershgorin bound (Lanczos
     /// made no difference).
     rho_smoother: usize,
-    /// Lanczos steps for the prolongator's `ρ(D_F⁻¹A_F)`; 0 selects the Gershgorin bound
-    /// (Lanczos on the coarse levels: 14 instead of 17–18 iterations).
+    /// Lanczos steps for the prolongator's `ρ(D_F⁻¹A_F)`; 0 selects the Gershgorin bound,
+    /// which overestimates it (on the coarse levels by a third), so that `P` comes out
+    /// under-smoothed. With the V-cycle throughout, Lanczos on the coarse levels gave 14
+    /// instead of 17–18 iterations; with the additive finest levels, 5 steps from the finest
+    /// level on gave 22 instead of 24 CG iterations on the mid-impact wedge step (10 steps
+    /// from level 1 on: 24; 3 steps from level 0: 23), and 21 against 22, 23 against 23,
+    /// 22 against 24, 16 against 17 and 27 against 29 on dam-break, air-phase, still-water
+    /// and 473 000-unknown systems (BENCHMARKS.md).
     rho_prolongator: usize,
     /// Lower end of the Chebyshev interval as a fraction α of its upper end.
     cheb_lower: f64,
-    /// Lanczos estimates (if requested above) only on levels `l ≥ lanczos_from_level` (on the
-    /// finest level they cost ≈ 14 ms for at most one iteration).
+    /// Lanczos estimates (if requested above) only on levels `l ≥ lanczos_from_level`. On the
+    /// finest level 5 steps cost five products with `A_F` and a dozen vector passes per
+    /// build, about 2 ms, against two CG iterations saved on every step.
     lanczos_from_level: usize,
     /// Strength threshold on level `l` is `θ · theta_decay^l` (decay made no difference).
     theta_decay: f64,
@@ -211,9 +218,9 @@ impl Default for Knobs {
         Knobs {
             filter: true,
             rho_smoother: 0,
-            rho_prolongator: 10,
+            rho_prolongator: 5,
             cheb_lower: 0.3,
-            lanczos_from_level: 1,
+            lanczos_from_level: 0,
             theta_decay: 1.0,
             coarse_extra: 0,
         }
@@ -1197,9 +1204,16 @@ fn for_rows(out: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
         });
 }
 
-/// Estimate of `λ_max(D⁻¹A)` by `steps` Lanczos steps on the symmetric `D^{-1/2} A D^{-1/2}`
-/// from a fixed pseudo-random start vector: the largest eigenvalue of the Lanczos tridiagonal
-/// matrix (a lower bound that converges quickly), times a 10 % safety factor.
+/// Estimate of `λ_max(D⁻¹A)` by `steps` Lanczos steps on the symmetric `C = S A S`,
+/// `S = D^{-1/2}`, from a fixed pseudo-random start vector: the largest eigenvalue of the
+/// Lanczos tridiagonal matrix (a lower bound that converges quickly), times a 10 % safety
+/// factor.
+///
+/// Each step is three passes over row chunks: `w = C v − β v_prev` with `α = w·v` formed
+/// alongside, then `w ← w − α v` with `‖w‖²`, then `v_prev ← v`, `v ← w/β` with the next
+/// step's `S v`. The sums are taken per chunk of [`ROW_CHUNK`] rows in order and then over the
+/// chunks in order, as [`dot`] takes them, so the estimate does not depend on the number of
+/// threads; a coarse level of a few thousand rows is one or a few tasks, not one per element.
 fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
     let n = a.nrows;
     let scale: Vec<f64> = inv_diag.iter().map(|d| d.abs().sqrt()).collect();
@@ -1210,32 +1224,55 @@ fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
         ((h >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     });
     let nv = norm(&v);
-    v.par_iter_mut().for_each(|x| *x /= nv);
-    let mut v_prev = vec![0.0; n];
     let mut sv = vec![0.0; n];
+    for_chunks(&mut v, &mut sv, |base, vs, svs| {
+        for (k, (x, o)) in vs.iter_mut().zip(svs.iter_mut()).enumerate() {
+            *x /= nv;
+            *o = *x * scale[base + k];
+        }
+        0.0
+    });
+    let mut v_prev = vec![0.0; n];
     let mut w = vec![0.0; n];
     let (mut alphas, mut betas) = (Vec::new(), Vec::new());
     let mut beta = 0.0;
     for _ in 0..steps.min(n) {
-        // w = C v − β v_prev with C = S A S, S = D^{-1/2}.
-        sv.par_iter_mut()
-            .zip(v.par_iter().zip(scale.par_iter()))
-            .for_each(|(o, (x, s))| *o = x * s);
-        for_rows(&mut w, |i| scale[i] * a.row_dot(i, &sv) - beta * v_prev[i]);
-        let alpha = dot(&w, &v);
-        w.par_iter_mut()
-            .zip(v.par_iter())
-            .for_each(|(wi, vi)| *wi -= alpha * vi);
+        // w = C v − β v_prev, and α = w·v.
+        let alpha = for_chunks(&mut w, &mut [], |base, ws, _| {
+            let mut s = 0.0;
+            for (k, wi) in ws.iter_mut().enumerate() {
+                let i = base + k;
+                *wi = scale[i] * a.row_dot(i, &sv) - beta * v_prev[i];
+                s += *wi * v[i];
+            }
+            s
+        });
+        // w ← w − α v, and ‖w‖.
+        beta = for_chunks(&mut w, &mut [], |base, ws, _| {
+            let mut s = 0.0;
+            for (k, wi) in ws.iter_mut().enumerate() {
+                *wi -= alpha * v[base + k];
+                s += *wi * *wi;
+            }
+            s
+        })
+        .sqrt();
         alphas.push(alpha);
-        beta = norm(&w);
         if beta <= 1e-12 * alpha.abs() {
             break;
         }
         betas.push(beta);
+        // v_prev ← v, v ← w / β, and S v for the next product.
         std::mem::swap(&mut v_prev, &mut v);
-        v.par_iter_mut()
-            .zip(w.par_iter())
-            .for_each(|(vi, wi)| *vi = wi / beta);
+        let w = &w;
+        for_chunks(&mut v, &mut sv, |base, vs, svs| {
+            for (k, (vi, o)) in vs.iter_mut().zip(svs.iter_mut()).enumerate() {
+                let i = base + k;
+                *vi = w[i] / beta;
+                *o = *vi * scale[i];
+            }
+            0.0
+        });
     }
     betas.truncate(alphas.len().saturating_sub(1));
     let lambda = tridiagonal_max_eigenvalue(&alphas, &betas);
@@ -1244,6 +1281,29 @@ fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
     } else {
         1.0
     }
+}
+
+/// Runs `f(first_row, chunk_of_x, chunk_of_y)` over the chunks of [`ROW_CHUNK`] rows of `x`
+/// (and of `y`, which may be empty) in parallel and returns the sum of its results, taken in
+/// chunk order (so it does not depend on the number of threads).
+fn for_chunks(
+    x: &mut [f64],
+    y: &mut [f64],
+    f: impl Fn(usize, &mut [f64], &mut [f64]) -> f64 + Sync,
+) -> f64 {
+    let partial: Vec<f64> = if y.is_empty() {
+        x.par_chunks_mut(ROW_CHUNK)
+            .enumerate()
+            .map(|(c, xs)| f(c * ROW_CHUNK, xs, &mut []))
+            .collect()
+    } else {
+        x.par_chunks_mut(ROW_CHUNK)
+            .zip(y.par_chunks_mut(ROW_CHUNK))
+            .enumerate()
+            .map(|(c, (xs, ys))| f(c * ROW_CHUNK, xs, ys))
+            .collect()
+    };
+    partial.iter().sum()
 }
 
 /// Largest eigenvalue of the symmetric tridiagonal matrix with diagonal `alpha` and
