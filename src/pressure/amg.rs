@@ -21,10 +21,12 @@
 //! 4. **Prolongator smoothing.** `P = (I − ω D_F⁻¹ A_F) T` with `ω = 4 / (3 ρ(D_F⁻¹ A_F))`.
 //!    Smoothing with the filtered `A_F` rather than `A` keeps `P` sparse (≈ 2.8 entries per
 //!    row on the test problems, and fewer iterations than with `A` per unit of work). `ρ` is
-//!    the Gershgorin bound `max_i Σ_j |a^F_ij| / a^F_ii` on the finest level (one pass; it is
-//!    exactly 2 for the weakly diagonally dominant fine matrix and close to the true value
-//!    there), and 1.1 × a 10-step Lanczos estimate on the coarser levels, where the Galerkin
-//!    operators have positive off-diagonals and Gershgorin overestimates `ρ` by ≈ 35 %.
+//!    1.1 × a 5-step Lanczos estimate on every level. The Gershgorin bound
+//!    `max_i Σ_j |a^F_ij| / a^F_ii` is exactly 2 on the weakly diagonally dominant fine matrix
+//!    and overestimates `ρ` there too (mid-impact wedge step: 1.1 × λ_max = 1.66 with 40
+//!    steps, 1.46 with 5), and by ≈ 35 % on the coarser levels, whose Galerkin operators have
+//!    positive off-diagonals; the larger ω of the Lanczos estimate smooths `P` more, for two
+//!    CG iterations fewer in 24 on the finest level (see `Knobs::rho_prolongator`).
 //! 5. **Galerkin coarse operator** `A_c = Pᵀ A P`, computed as `R (A P)` with `R = Pᵀ` by two
 //!    row-wise sparse products (Gustavson: a dense accumulator per worker, rows in parallel,
 //!    each row accumulated in a fixed order, so the result is bit-identical for any number of
