@@ -11,6 +11,7 @@
 
 use crate::kernel::{Reference, weight};
 use crate::math::{Real, Vector};
+use crate::operators::PairSums;
 use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
 
@@ -146,18 +147,19 @@ impl CellGrid {
         cy * self.nx + cx
     }
 
-    /// Calls `f(j, r_j)` for every particle j in the 3×3 block of cells around `p`, with its
-    /// position read from `spos`, the positions in cell order.
+    /// Calls `f(s, j, r_j)` for every particle j in the 3×3 block of cells around `p`, with
+    /// its position read from `spos`, the positions in cell order, and `s` its place in that
+    /// order (where other per-particle data copied in cell order are found).
     #[inline]
-    pub fn for_each_near(&self, p: Vector, spos: &[Vector], mut f: impl FnMut(u32, Vector)) {
+    pub fn for_each_near(&self, p: Vector, spos: &[Vector], mut f: impl FnMut(usize, u32, Vector)) {
         let (cx, cy) = self.cell_xy(p);
         for y in cy.saturating_sub(1)..=(cy + 1).min(self.ny - 1) {
             let row = y * self.nx;
             let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
             // Cells x0..=x1 of one row are contiguous in `sorted`.
             let (a, b) = (self.start[row + x0], self.start[row + x1 + 1]);
-            for (j, q) in self.sorted[a..b].iter().zip(&spos[a..b]) {
-                f(*j, *q);
+            for (s, (j, q)) in self.sorted[a..b].iter().zip(&spos[a..b]).enumerate() {
+                f(a + s, *j, *q);
             }
         }
     }
@@ -184,6 +186,46 @@ pub fn build_into(
     reference: &Reference,
     nb: &mut Neighbors,
 ) -> Result<(), String> {
+    build_lists(particles, reference, nb, None)
+}
+
+/// ⟨n⟩_i, ⟨F⟩_i and ⟨∇·u⟩_i of every particle, eqs. (5), (10) and (6).
+pub type DensityAsymmetryDivergence = (Vec<Real>, Vec<Vector>, Vec<Real>);
+
+/// [`build_into`], forming in the same pass the number density, the asymmetry vector and the
+/// divergence of the particles' velocities, eqs. (5), (10) and (6), exactly as
+/// [`crate::operators::density_asymmetry_divergence`] forms them from the finished lists (the same
+/// [`PairSums`] fed with the same pairs in the same order, so the same bits). The pass that
+/// writes a pair has its offset, distance and weight at hand; forming the sums there saves a
+/// second pass over the 1.6 million pairs of a 125 000-particle step (BENCHMARKS.md). The
+/// velocities are read from a copy in cell order, like the positions.
+pub fn build_into_with_sums(
+    particles: &Particles,
+    reference: &Reference,
+    nb: &mut Neighbors,
+) -> Result<DensityAsymmetryDivergence, String> {
+    let n = particles.len();
+    let mut out = (vec![0.0; n], vec![Vector::ZERO; n], vec![0.0; n]);
+    build_lists(
+        particles,
+        reference,
+        nb,
+        Some((&mut out.0, &mut out.1, &mut out.2)),
+    )?;
+    Ok(out)
+}
+
+/// The output slices of [`build_into_with_sums`] (one chunk of particles, or all of them).
+type SumsOut<'a> = (&'a mut [Real], &'a mut [Vector], &'a mut [Real]);
+
+/// The two-pass build of [`build_into`], with the sums of [`build_into_with_sums`] when `sums`
+/// is given.
+fn build_lists(
+    particles: &Particles,
+    reference: &Reference,
+    nb: &mut Neighbors,
+    sums: Option<SumsOut>,
+) -> Result<(), String> {
     let (re, rel) = (reference.re, reference.re_lap);
     let rmax = re.max(rel);
     let grid = CellGrid::build(&particles.pos, rmax)?;
@@ -206,7 +248,7 @@ pub fn build_into(
             }
             let pi = pos[i];
             let mut c = 0;
-            grid.for_each_near(pi, &spos, |_, pj| {
+            grid.for_each_near(pi, &spos, |_, _, pj| {
                 c += keep((pj - pi).norm2()) as usize;
             });
             c
@@ -224,10 +266,19 @@ pub fn build_into(
     nb.j.resize(total, 0);
     nb.w.resize(total, 0.0);
     nb.wl.resize(if same_radius { 0 } else { total }, 0.0);
+    // The velocities in cell order, for the sums.
+    let vel = &particles.vel;
+    let svel: Vec<Vector> = if sums.is_some() {
+        grid.sorted.par_iter().map(|&j| vel[j as usize]).collect()
+    } else {
+        Vec::new()
+    };
+    let c = reference.grad_coef();
     // Cut the output arrays into one disjoint piece per chunk of particles.
     let mut pieces = Vec::with_capacity(n / CHUNK + 1);
     {
         let (mut js, mut ws, mut wls) = (&mut nb.j[..], &mut nb.w[..], &mut nb.wl[..]);
+        let mut sums = sums;
         let mut first = 0;
         while first < n {
             let last = (first + CHUNK).min(n);
@@ -235,33 +286,51 @@ pub fn build_into(
             let (a, ra) = std::mem::take(&mut js).split_at_mut(len);
             let (c, rc) = std::mem::take(&mut ws).split_at_mut(len);
             let (d, rd) = std::mem::take(&mut wls).split_at_mut(if same_radius { 0 } else { len });
-            pieces.push((first..last, a, c, d));
+            let piece_sums = sums.take().map(|(sn, sf, sd)| {
+                let (n0, n1) = sn.split_at_mut(last - first);
+                let (f0, f1) = sf.split_at_mut(last - first);
+                let (d0, d1) = sd.split_at_mut(last - first);
+                sums = Some((n1, f1, d1));
+                (n0, f0, d0)
+            });
+            pieces.push((first..last, a, c, d, piece_sums));
             (js, ws, wls) = (ra, rc, rd);
             first = last;
         }
     }
-    pieces.into_par_iter().for_each(|(range, js, ws, wls)| {
-        let mut k = 0;
-        for i in range {
-            if kind[i] == Kind::Dummy {
-                continue;
-            }
-            let pi = pos[i];
-            grid.for_each_near(pi, &spos, |j, pj| {
-                let d = pj - pi;
-                let d2 = d.norm2();
-                if keep(d2) {
-                    let r = d2.sqrt();
-                    js[k] = j;
-                    ws[k] = weight(r, re);
-                    if !same_radius {
-                        wls[k] = weight(r, rel);
-                    }
-                    k += 1;
+    pieces
+        .into_par_iter()
+        .for_each(|(range, js, ws, wls, mut out)| {
+            let first = range.start;
+            let mut k = 0;
+            for i in range {
+                let mut acc = PairSums::default();
+                if kind[i] != Kind::Dummy {
+                    let (pi, ui) = (pos[i], vel[i]);
+                    grid.for_each_near(pi, &spos, |s, j, pj| {
+                        let d = pj - pi;
+                        let d2 = d.norm2();
+                        if keep(d2) {
+                            let r = d2.sqrt();
+                            let w = weight(r, re);
+                            js[k] = j;
+                            ws[k] = w;
+                            if !same_radius {
+                                wls[k] = weight(r, rel);
+                            }
+                            if out.is_some() {
+                                acc.add(w, d, d2, r, svel[s] - ui);
+                            }
+                            k += 1;
+                        }
+                    });
                 }
-            });
-        }
-    });
+                if let Some((sn, sf, sd)) = out.as_mut() {
+                    let o = i - first;
+                    (sn[o], sf[o], sd[o]) = acc.finish(c);
+                }
+            }
+        });
     Ok(())
 }
 
@@ -346,6 +415,55 @@ mod tests {
             assert_eq!(kept.j, fresh.j);
             assert_eq!(kept.w, fresh.w);
             assert!(kept.wl.is_empty() && fresh.wl.is_empty());
+        }
+    }
+
+    #[test]
+    fn sums_formed_in_the_build_equal_the_operator_on_the_lists() {
+        // A cloud of fluid, wall and dummy particles with random velocities (more than one
+        // chunk of particles), with equal and with different radii for the Laplacian.
+        let mut p = Particles::default();
+        let mut s: u64 = 7;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for k in 0..3000 {
+            let kind = match k % 7 {
+                0 => Kind::Dummy,
+                1 => Kind::Wall,
+                _ => Kind::Fluid,
+            };
+            let (x, y) = (next(), next());
+            p.push(Vector::new(0.3 * x, 0.2 * y), kind, NO_BODY);
+            let last = p.len() - 1;
+            p.vel[last] = Vector::new(next() - 0.5, next() - 0.5);
+        }
+        for r in [
+            Reference::new(0.01, 0.021, 0.021),
+            Reference::new(0.01, 0.021, 0.03),
+        ] {
+            let mut nb = Neighbors::default();
+            let (n, f, div) = build_into_with_sums(&p, &r, &mut nb).unwrap();
+            let plain = build(&p, &r).unwrap();
+            assert_eq!(
+                (&nb.offsets, &nb.j, &nb.w),
+                (&plain.offsets, &plain.j, &plain.w)
+            );
+            let (n2, f2, div2) =
+                crate::operators::density_asymmetry_divergence(&nb, &r, &p.pos, &p.vel);
+            let bits = |v: &[Real]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let vbits = |v: &[Vector]| {
+                v.iter()
+                    .map(|x| (x.x.to_bits(), x.y.to_bits()))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&n), bits(&n2));
+            assert_eq!(vbits(&f), vbits(&f2));
+            assert_eq!(bits(&div), bits(&div2));
+            assert!(n.iter().any(|&x| x > 0.0) && div.iter().any(|&x| x != 0.0));
         }
     }
 }

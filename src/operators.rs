@@ -79,11 +79,38 @@ pub fn divergence(nb: &Neighbors, r: &Reference, pos: &[Vector], phi: &[Vector])
     })
 }
 
+/// The running sums of eqs. (5), (10) and (6) for one particle i, fed with its pairs in list
+/// order: Σ W, Σ −W r_ij/|r_ij| and Σ (Φ_j − Φ_i)·r_ij W/|r_ij|², with r_ij = r_j − r_i.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PairSums {
+    n: Real,
+    f: Vector,
+    div: Real,
+}
+
+impl PairSums {
+    /// Adds the pair with weight `w`, offset `d` = r_j − r_i, `d2` = |d|², `r` = |d| and
+    /// `dphi` = Φ_j − Φ_i.
+    #[inline]
+    pub fn add(&mut self, w: Real, d: Vector, d2: Real, r: Real, dphi: Vector) {
+        self.n += w;
+        self.f -= (w / r) * d;
+        self.div += dphi.dot(d) / d2 * w;
+    }
+
+    /// ⟨n⟩_i, ⟨F⟩_i and ⟨∇·Φ⟩_i, with `c` = D/n⁰.
+    #[inline]
+    pub fn finish(self, c: Real) -> (Real, Vector, Real) {
+        (self.n, c * self.f, c * self.div)
+    }
+}
+
 /// Eqs. (5), (10) and (6) in one pass over the neighbour pairs: number density ⟨n⟩_i, asymmetry
 /// ⟨F⟩_i and divergence ⟨∇·Φ⟩_i, each summed over the pairs in the same order as
 /// [`number_density`], [`asymmetry`] and [`divergence`], so the results are identical to theirs.
 /// The three read the same pair data (W, and r_ij from the positions); one pass reads it once
-/// (see BENCHMARKS.md).
+/// (see BENCHMARKS.md). The time step forms them while it builds the lists instead
+/// ([`crate::neighbors::build_into_with_sums`], the same sums in the same order).
 pub fn density_asymmetry_divergence(
     nb: &Neighbors,
     r: &Reference,
@@ -98,17 +125,13 @@ pub fn density_asymmetry_divergence(
         .with_min_len(CHUNK)
         .enumerate()
         .for_each(|(i, (ni, fi, di))| {
-            let (mut sn, mut sf, mut sd) = (0.0, Vector::ZERO, 0.0);
+            let mut sums = PairSums::default();
             for k in nb.range(i) {
-                let (d, w) = (nb.d(pos, i, k), nb.w[k]);
+                let d = nb.d(pos, i, k);
                 let d2 = d.norm2();
-                sn += w;
-                sf -= (w / d2.sqrt()) * d;
-                sd += (phi[nb.j[k] as usize] - phi[i]).dot(d) / d2 * w;
+                sums.add(nb.w[k], d, d2, d2.sqrt(), phi[nb.j[k] as usize] - phi[i]);
             }
-            *ni = sn;
-            *fi = c * sf;
-            *di = c * sd;
+            (*ni, *fi, *di) = sums.finish(c);
         });
     (n, f, div)
 }

@@ -11,7 +11,8 @@
 //!    enter with their own velocity: zero for the tank, the rigid-body velocity for a body:
 //!    no-slip), and r* = rⁿ + Δt u*.
 //! 3. **Neighbours at r*.** The list is rebuilt at the predicted positions; everything below is
-//!    evaluated there.
+//!    evaluated there. The sums of step 4's eqs. (5), (10) and (6) are formed in the pass that
+//!    writes the pairs.
 //! 4. **Number density and free surface.** ⟨n*⟩ by eq. (5); ⟨F⟩ by eq. (10); surface particles by
 //!    eq. (11) with the density pre-filter and the body-contact rule of [`crate::surface`]. Surface particles, and wall
 //!    particles with no fluid neighbour, are Dirichlet particles with P = 0.
@@ -43,9 +44,10 @@ use std::time::Instant;
 /// Wall-clock time spent in each phase of the step, accumulated over steps (s).
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct Timings {
-    /// Neighbour search (both searches, and reordering).
+    /// Neighbour search (both searches, and reordering), with the number density, asymmetry
+    /// and divergence summed in the second search's pass.
     pub neighbors: f64,
-    /// Operators: viscosity, number density, asymmetry, divergence, gradient.
+    /// Operators: viscosity, gradient.
     pub operators: f64,
     /// PPE assembly.
     pub assembly: f64,
@@ -250,15 +252,16 @@ impl Stepper {
             let perm = neighbors::cell_order(p, r.re.max(r.re_lap))?;
             p.permute(&perm);
         }
-        neighbors::build_into(p, &r, &mut self.nb)?;
+        //    The number density, asymmetry and divergence of step 4 are summed in the same
+        //    pass (`neighbors::build_into_with_sums`: the same sums as
+        //    `operators::density_asymmetry_divergence` on the finished lists, to the bit).
+        let (n, f, div) = neighbors::build_into_with_sums(p, &r, &mut self.nb)?;
         self.pos_star.clone_from(&p.pos);
         let nb = &self.nb;
         lap(&mut self.timings.neighbors);
 
-        // 4. Number density, asymmetry, divergence at r*.
-        let (n, f, div) = operators::density_asymmetry_divergence(nb, &r, &p.pos, &p.vel);
+        // 4. Number density, asymmetry, divergence at r* (formed above), free surface.
         p.n = n;
-        lap(&mut self.timings.operators);
         p.surface = self
             .detector
             .detect(&r, &p.kind, &p.body, nb, &p.pos, &p.n, &f);
