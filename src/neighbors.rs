@@ -254,14 +254,8 @@ fn build_lists(
             c
         })
         .collect();
-    let offsets = &mut nb.offsets;
-    offsets.clear();
-    offsets.reserve(n + 1);
-    offsets.push(0usize);
-    for c in &counts {
-        offsets.push(offsets.last().unwrap() + c);
-    }
-    let total = offsets[n];
+    crate::parallel::offsets_from_counts(&counts, &mut nb.offsets);
+    let total = nb.offsets[n];
     // `resize` keeps the old contents and fills only what grows: every entry is overwritten.
     nb.j.resize(total, 0);
     nb.w.resize(total, 0.0);

@@ -85,15 +85,21 @@ pub fn assemble(
         pinned,
         anchored,
     } = sys;
-    unknown_of.clear();
-    unknown_of.reserve(np);
+    unknown_of.resize(np, 0);
     particle_of.clear();
-    for (i, k) in kind.iter().enumerate() {
-        if *k == Kind::Dummy {
-            unknown_of.push(NOT_UNKNOWN);
+    let mut next = 0u32;
+    for (u, k) in unknown_of.iter_mut().zip(kind) {
+        *u = if *k == Kind::Dummy {
+            NOT_UNKNOWN
         } else {
-            unknown_of.push(particle_of.len() as u32);
-            particle_of.push(i as u32);
+            next += 1;
+            next - 1
+        };
+    }
+    particle_of.resize(next as usize, 0);
+    for (i, &u) in unknown_of.iter().enumerate() {
+        if u != NOT_UNKNOWN {
+            particle_of[u as usize] = i as u32;
         }
     }
     let (unknown_of, particle_of) = (&*unknown_of, &*particle_of);
@@ -130,12 +136,7 @@ pub fn assemble(
         .collect();
     m.nrows = n;
     m.ncols = n;
-    m.indptr.clear();
-    m.indptr.reserve(n + 1);
-    m.indptr.push(0);
-    for l in &lens {
-        m.indptr.push(m.indptr.last().unwrap() + l);
-    }
+    crate::parallel::offsets_from_counts(&lens, &mut m.indptr);
     let nnz = m.indptr[n];
     m.indices.resize(nnz, 0);
     m.values.resize(nnz, 0.0);
