@@ -18,9 +18,9 @@ pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
 }
 
 /// `out` ← the running sums `0, c_0, c_0 + c_1, …` of `counts` (length `counts.len() + 1`): the
-/// start offsets of compressed rows from their lengths, reusing `out`'s storage. A plain loop
-/// over a slice the compiler keeps in registers (pushing one element at a time re-checked the
-/// capacity and re-read the last element: 0.8 ms per step at 125 000 rows).
+/// start offsets of compressed rows from their lengths, reusing `out`'s storage, in a plain loop
+/// over a slice (pushing one element at a time re-checks the capacity and re-reads the last
+/// element).
 pub fn offsets_from_counts(counts: &[usize], out: &mut Vec<usize>) {
     out.resize(counts.len() + 1, 0);
     out[0] = 0;
