@@ -304,7 +304,8 @@ impl Stepper {
         let sys = &self.system;
         let mut x: Vec<Real> = sys
             .particle_of
-            .iter()
+            .par_iter()
+            .with_min_len(1024)
             .map(|&i| {
                 if dirichlet[i as usize] {
                     0.0
