@@ -2,7 +2,9 @@
 //!
 //! Space is cut into square cells of side r_max = max(r_e, r_e,lap); a particle's neighbours
 //! lie in its own cell and the eight around it. Building the list is O(N): a counting sort of
-//! particles by cell, then one parallel pass per particle over nine cells. The result is a
+//! particles by cell, then two parallel passes per particle over nine cells, one counting its
+//! pairs and one writing them (and, in [`build_into_with_sums`], summing the number density,
+//! asymmetry and divergence of eqs. (5), (10) and (6) on the way). The result is a
 //! compressed list (CSR): particle `i`'s neighbours are `offsets[i]..offsets[i+1]`, and for each
 //! pair the kernel weights are stored once, so the operators never recompute them. The offset
 //! r_j − r_i is recomputed from the positions the lists were built at ([`Neighbors::d`]), so the
@@ -254,7 +256,7 @@ fn build_lists(
             c
         })
         .collect();
-    crate::parallel::offsets_from_counts(&counts, &mut nb.offsets);
+    crate::pressure::csr::row_offsets(&counts, &mut nb.offsets);
     let total = nb.offsets[n];
     // `resize` keeps the old contents and fills only what grows: every entry is overwritten.
     nb.j.resize(total, 0);
@@ -267,7 +269,7 @@ fn build_lists(
     } else {
         Vec::new()
     };
-    let c = reference.grad_coef();
+    let coef = reference.grad_coef();
     // Cut the output arrays into one disjoint piece per chunk of particles.
     let mut pieces = Vec::with_capacity(n / CHUNK + 1);
     {
@@ -321,7 +323,7 @@ fn build_lists(
                 }
                 if let Some((sn, sf, sd)) = out.as_mut() {
                     let o = i - first;
-                    (sn[o], sf[o], sd[o]) = acc.finish(c);
+                    (sn[o], sf[o], sd[o]) = acc.finish(coef);
                 }
             }
         });
@@ -443,8 +445,8 @@ mod tests {
             let (n, f, div) = build_into_with_sums(&p, &r, &mut nb).unwrap();
             let plain = build(&p, &r).unwrap();
             assert_eq!(
-                (&nb.offsets, &nb.j, &nb.w),
-                (&plain.offsets, &plain.j, &plain.w)
+                (&nb.offsets, &nb.j, &nb.w, &nb.wl),
+                (&plain.offsets, &plain.j, &plain.w, &plain.wl)
             );
             let (n2, f2, div2) =
                 crate::operators::density_asymmetry_divergence(&nb, &r, &p.pos, &p.vel);

@@ -107,7 +107,8 @@ impl PairSums {
 
 /// Eqs. (5), (10) and (6) in one pass over the neighbour pairs: number density ⟨n⟩_i, asymmetry
 /// ⟨F⟩_i and divergence ⟨∇·Φ⟩_i, each summed over the pairs in the same order as
-/// [`number_density`], [`asymmetry`] and [`divergence`], so the results are identical to theirs.
+/// [`number_density`], [`asymmetry`] and [`divergence`], so the results are identical to theirs
+/// (but for the sign of an empty sum's zero, that of a dummy particle).
 /// The three read the same pair data (W, and r_ij from the positions); one pass reads it once
 /// (see BENCHMARKS.md). The time step forms them while it builds the lists instead
 /// ([`crate::neighbors::build_into_with_sums`], the same sums in the same order).

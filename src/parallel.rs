@@ -16,17 +16,3 @@
 pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     rayon::scope(|_| f())
 }
-
-/// `out` ← the running sums `0, c_0, c_0 + c_1, …` of `counts` (length `counts.len() + 1`): the
-/// start offsets of compressed rows from their lengths, reusing `out`'s storage, in a plain loop
-/// over a slice (pushing one element at a time re-checks the capacity and re-reads the last
-/// element).
-pub fn offsets_from_counts(counts: &[usize], out: &mut Vec<usize>) {
-    out.resize(counts.len() + 1, 0);
-    out[0] = 0;
-    let mut total = 0;
-    for (o, c) in out[1..].iter_mut().zip(counts) {
-        total += c;
-        *o = total;
-    }
-}

@@ -180,9 +180,9 @@ pub struct Counts {
 /// Per-phase milliseconds per step.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct PhaseMs {
-    /// Neighbour search.
+    /// Neighbour search, with the number density, asymmetry and divergence summed in it.
     pub neighbors: f64,
-    /// Operators.
+    /// Operators: viscosity, pressure gradient.
     pub operators: f64,
     /// PPE assembly.
     pub ppe_assembly: f64,

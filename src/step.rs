@@ -44,8 +44,9 @@ use std::time::Instant;
 /// Wall-clock time spent in each phase of the step, accumulated over steps (s).
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct Timings {
-    /// Neighbour search (both searches, and reordering), with the number density, asymmetry
-    /// and divergence summed in the second search's pass.
+    /// Neighbour search (the search at r*, the one at rⁿ on a first step or after a restart,
+    /// and reordering), with the number density, asymmetry and divergence summed in the pass
+    /// of the search at r* that writes the pairs.
     pub neighbors: f64,
     /// Operators: viscosity, gradient.
     pub operators: f64,

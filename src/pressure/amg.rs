@@ -21,12 +21,14 @@
 //! 4. **Prolongator smoothing.** `P = (I − ω D_F⁻¹ A_F) T` with `ω = 4 / (3 ρ(D_F⁻¹ A_F))`.
 //!    Smoothing with the filtered `A_F` rather than `A` keeps `P` sparse (≈ 2.8 entries per
 //!    row on the test problems, and fewer iterations than with `A` per unit of work). `ρ` is
-//!    1.1 × a 5-step Lanczos estimate on every level. The Gershgorin bound
-//!    `max_i Σ_j |a^F_ij| / a^F_ii` is exactly 2 on the weakly diagonally dominant fine matrix
-//!    and overestimates `ρ` there too (mid-impact wedge step: 1.1 × λ_max = 1.66 with 40
-//!    steps, 1.46 with 5), and by ≈ 35 % on the coarser levels, whose Galerkin operators have
-//!    positive off-diagonals; the larger ω of the Lanczos estimate smooths `P` more, for two
-//!    CG iterations fewer in 24 on the finest level (see `Knobs::rho_prolongator`).
+//!    1.1 × a 5-step Lanczos estimate on every level, capped by the Gershgorin bound
+//!    `max_i Σ_j |a^F_ij| / a^F_ii`. That bound is exactly 2 on the weakly diagonally dominant
+//!    fine matrix, where 1.1 × the Lanczos estimate is 1.66 after 40 steps and 1.46 after 5
+//!    (mid-impact wedge step), and it overestimates `ρ` by ≈ 35 % on the coarser levels, whose
+//!    Galerkin operators have positive off-diagonals. Five steps fall short of the converged
+//!    value on the finest level, so ω is larger than the usual choice there (ωλ_max ≈ 1.4,
+//!    still below 2); the more strongly smoothed `P` gave 22 CG iterations instead of 24 on the
+//!    mid-impact wedge step (see `Knobs::rho_prolongator`).
 //! 5. **Galerkin coarse operator** `A_c = Pᵀ A P`, computed as `R (A P)` with `R = Pᵀ` by two
 //!    row-wise sparse products (Gustavson: a dense accumulator per worker, rows in parallel,
 //!    each row accumulated in a fixed order, so the result is bit-identical for any number of
@@ -116,7 +118,10 @@ const DENSE_LIMIT_FACTOR: usize = 4;
 /// Damped-Jacobi sweeps used on the coarsest level when the dense factorisation is not used.
 const COARSE_JACOBI_SWEEPS: usize = 10;
 
-/// Safety factor applied to Lanczos estimates of `λ_max(D⁻¹A)` (which are from below).
+/// Factor applied to Lanczos estimates of `λ_max(D⁻¹A)`, which are from below: a safety margin
+/// once the estimate has converged (the coarse levels' smoothers, and the prolongators of
+/// the coarser levels after a few steps); on the finest level 5 steps stay below `λ_max`
+/// even with it (see `Knobs::rho_prolongator`).
 const LANCZOS_SAFETY: f64 = 1.1;
 
 /// Parameters of the SA-AMG hierarchy and V-cycle. The defaults were measured to minimise
@@ -194,18 +199,16 @@ struct Knobs {
     rho_smoother: usize,
     /// Lanczos steps for the prolongator's `ρ(D_F⁻¹A_F)`; 0 selects the Gershgorin bound,
     /// which overestimates it (on the coarse levels by a third), so that `P` comes out
-    /// under-smoothed. With the V-cycle throughout, Lanczos on the coarse levels gave 14
-    /// instead of 17–18 iterations; with the additive finest levels, 5 steps from the finest
-    /// level on gave 22 instead of 24 CG iterations on the mid-impact wedge step (10 steps
-    /// from level 1 on: 24; 3 steps from level 0: 23), and 21 against 22, 23 against 23,
-    /// 22 against 24, 16 against 17 and 27 against 29 on dam-break, air-phase, still-water
-    /// and 473 000-unknown systems (BENCHMARKS.md).
+    /// under-smoothed. Default 5, on every level: the fewest CG iterations of the variants
+    /// measured on six PPE systems written by the step (mid-impact wedge step 22 against 24
+    /// with the Gershgorin bound on the finest level; BENCHMARKS.md).
     rho_prolongator: usize,
     /// Lower end of the Chebyshev interval as a fraction α of its upper end.
     cheb_lower: f64,
-    /// Lanczos estimates (if requested above) only on levels `l ≥ lanczos_from_level`. On the
-    /// finest level 5 steps cost five products with `A_F` and a dozen vector passes per
-    /// build, about 2 ms, against two CG iterations saved on every step.
+    /// Lanczos estimates (if requested above) only on levels `l ≥ lanczos_from_level`.
+    /// Default 0. On the finest level 5 steps, each a product with `A_F` and two vector
+    /// passes, cost 4.3–4.5 ms per build at 125 000 particles on 2 threads (about 0.9 ms per
+    /// step with a build every 5 steps), against about two CG iterations saved on every step.
     lanczos_from_level: usize,
     /// Strength threshold on level `l` is `θ · theta_decay^l` (decay made no difference).
     theta_decay: f64,
@@ -1208,14 +1211,15 @@ fn for_rows(out: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
 
 /// Estimate of `λ_max(D⁻¹A)` by `steps` Lanczos steps on the symmetric `C = S A S`,
 /// `S = D^{-1/2}`, from a fixed pseudo-random start vector: the largest eigenvalue of the
-/// Lanczos tridiagonal matrix (a lower bound that converges quickly), times a 10 % safety
-/// factor.
+/// Lanczos tridiagonal matrix (a lower bound that converges quickly), times
+/// [`LANCZOS_SAFETY`].
 ///
 /// Each step is three passes over row chunks: `w = C v − β v_prev` with `α = w·v` formed
 /// alongside, then `w ← w − α v` with `‖w‖²`, then `v_prev ← v`, `v ← w/β` with the next
 /// step's `S v`. The sums are taken per chunk of [`ROW_CHUNK`] rows in order and then over the
 /// chunks in order, as [`dot`] takes them, so the estimate does not depend on the number of
-/// threads; a coarse level of a few thousand rows is one or a few tasks, not one per element.
+/// threads; the work is split by row chunks, so a coarse level of a few thousand rows is one
+/// or a few tasks.
 fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
     let n = a.nrows;
     let scale: Vec<f64> = inv_diag.iter().map(|d| d.abs().sqrt()).collect();

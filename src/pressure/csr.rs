@@ -182,6 +182,18 @@ pub fn sparse_dot<T: Copy + Into<f64>>(c: &[u32], v: &[T], x: &[f64]) -> f64 {
     s[0] + s[1]
 }
 
+/// `out` ← the start offsets `0, l_0, l_0 + l_1, …` of compressed rows (or lists) with the
+/// lengths `lengths` (`lengths.len() + 1` entries), reusing `out`'s storage.
+pub fn row_offsets(lengths: &[usize], out: &mut Vec<usize>) {
+    out.resize(lengths.len() + 1, 0);
+    out[0] = 0;
+    let mut total = 0;
+    for (o, l) in out[1..].iter_mut().zip(lengths) {
+        total += l;
+        *o = total;
+    }
+}
+
 /// Dot product, summed in fixed-size chunks in a fixed order so the result does not depend on
 /// the number of threads.
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {

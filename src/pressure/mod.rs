@@ -92,8 +92,9 @@ pub fn assemble(
         *u = if *k == Kind::Dummy {
             NOT_UNKNOWN
         } else {
+            let u = next;
             next += 1;
-            next - 1
+            u
         };
     }
     particle_of.resize(next as usize, 0);
@@ -136,7 +137,7 @@ pub fn assemble(
         .collect();
     m.nrows = n;
     m.ncols = n;
-    crate::parallel::offsets_from_counts(&lens, &mut m.indptr);
+    csr::row_offsets(&lens, &mut m.indptr);
     let nnz = m.indptr[n];
     m.indices.resize(nnz, 0);
     m.values.resize(nnz, 0.0);
