@@ -103,7 +103,7 @@
 //! The defaults were chosen by measurement at 350 × 350 (see the ignored test
 //! `amg_benchmark`), on the regular particle lattice and on jittered particle clouds.
 
-use super::csr::{Csr, ROW_CHUNK, chunk_dot, dot, norm};
+use super::csr::{Csr, ROW_CHUNK, chunk_dot, dot, norm, sum_by_chunks};
 use super::precond::Preconditioner;
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -570,23 +570,17 @@ impl Amg {
         self.vcycle(l + 1, &w.b, &mut w.x, &mut w.t, &mut w.s, rest);
         let omega = 2.0 * self.additive_weight / lev.rho;
         let xc = &w.x;
-        let partial: Vec<f64> = x
-            .par_chunks_mut(ROW_CHUNK)
-            .enumerate()
-            .map(|(c, xs)| {
-                let base = c * ROW_CHUNK;
-                for (k, xi) in xs.iter_mut().enumerate() {
-                    let i = base + k;
-                    *xi = omega * lev.inv_diag[i] * b[i] + tr.p.row_dot(i, xc);
-                }
-                if with_dot {
-                    chunk_dot(&b[base..base + xs.len()], xs)
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        partial.iter().sum()
+        sum_by_chunks(x.par_chunks_mut(ROW_CHUNK), |base, xs| {
+            for (k, xi) in xs.iter_mut().enumerate() {
+                let i = base + k;
+                *xi = omega * lev.inv_diag[i] * b[i] + tr.p.row_dot(i, xc);
+            }
+            if with_dot {
+                chunk_dot(&b[base..base + xs.len()], xs)
+            } else {
+                0.0
+            }
+        })
     }
 
     /// Runs `f` with the preallocated work vectors; they serve one caller at a time, and a
@@ -1216,10 +1210,9 @@ fn for_rows(out: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
 ///
 /// Each step is three passes over row chunks: `w = C v − β v_prev` with `α = w·v` formed
 /// alongside, then `w ← w − α v` with `‖w‖²`, then `v_prev ← v`, `v ← w/β` with the next
-/// step's `S v`. The sums are taken per chunk of [`ROW_CHUNK`] rows in order and then over the
-/// chunks in order, as [`dot`] takes them, so the estimate does not depend on the number of
-/// threads; the work is split by row chunks, so a coarse level of a few thousand rows is one
-/// or a few tasks.
+/// step's `S v`. The sums are taken by [`sum_by_chunks`], as [`dot`] takes them, so the
+/// estimate does not depend on the number of threads; the work is split by row chunks, so a
+/// coarse level of a few thousand rows is one or a few tasks.
 fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
     let n = a.nrows;
     let scale: Vec<f64> = inv_diag.iter().map(|d| d.abs().sqrt()).collect();
@@ -1231,7 +1224,10 @@ fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
     });
     let nv = norm(&v);
     let mut sv = vec![0.0; n];
-    for_chunks(&mut v, &mut sv, |base, vs, svs| {
+    let chunks = v
+        .par_chunks_mut(ROW_CHUNK)
+        .zip(sv.par_chunks_mut(ROW_CHUNK));
+    sum_by_chunks(chunks, |base, (vs, svs)| {
         for (k, (x, o)) in vs.iter_mut().zip(svs.iter_mut()).enumerate() {
             *x /= nv;
             *o = *x * scale[base + k];
@@ -1244,7 +1240,7 @@ fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
     let mut beta = 0.0;
     for _ in 0..steps.min(n) {
         // w = C v − β v_prev, and α = w·v.
-        let alpha = for_chunks(&mut w, &mut [], |base, ws, _| {
+        let alpha = sum_by_chunks(w.par_chunks_mut(ROW_CHUNK), |base, ws| {
             let mut s = 0.0;
             for (k, wi) in ws.iter_mut().enumerate() {
                 let i = base + k;
@@ -1254,7 +1250,7 @@ fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
             s
         });
         // w ← w − α v, and ‖w‖.
-        beta = for_chunks(&mut w, &mut [], |base, ws, _| {
+        beta = sum_by_chunks(w.par_chunks_mut(ROW_CHUNK), |base, ws| {
             let mut s = 0.0;
             for (k, wi) in ws.iter_mut().enumerate() {
                 *wi -= alpha * v[base + k];
@@ -1271,7 +1267,10 @@ fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
         // v_prev ← v, v ← w / β, and S v for the next product.
         std::mem::swap(&mut v_prev, &mut v);
         let w = &w;
-        for_chunks(&mut v, &mut sv, |base, vs, svs| {
+        let chunks = v
+            .par_chunks_mut(ROW_CHUNK)
+            .zip(sv.par_chunks_mut(ROW_CHUNK));
+        sum_by_chunks(chunks, |base, (vs, svs)| {
             for (k, (vi, o)) in vs.iter_mut().zip(svs.iter_mut()).enumerate() {
                 let i = base + k;
                 *vi = w[i] / beta;
@@ -1287,29 +1286,6 @@ fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
     } else {
         1.0
     }
-}
-
-/// Runs `f(first_row, chunk_of_x, chunk_of_y)` over the chunks of [`ROW_CHUNK`] rows of `x`
-/// (and of `y`, which may be empty) in parallel and returns the sum of its results, taken in
-/// chunk order (so it does not depend on the number of threads).
-fn for_chunks(
-    x: &mut [f64],
-    y: &mut [f64],
-    f: impl Fn(usize, &mut [f64], &mut [f64]) -> f64 + Sync,
-) -> f64 {
-    let partial: Vec<f64> = if y.is_empty() {
-        x.par_chunks_mut(ROW_CHUNK)
-            .enumerate()
-            .map(|(c, xs)| f(c * ROW_CHUNK, xs, &mut []))
-            .collect()
-    } else {
-        x.par_chunks_mut(ROW_CHUNK)
-            .zip(y.par_chunks_mut(ROW_CHUNK))
-            .enumerate()
-            .map(|(c, (xs, ys))| f(c * ROW_CHUNK, xs, ys))
-            .collect()
-    };
-    partial.iter().sum()
 }
 
 /// Largest eigenvalue of the symmetric tridiagonal matrix with diagonal `alpha` and

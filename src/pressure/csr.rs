@@ -105,20 +105,14 @@ impl Csr {
     pub fn matvec_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
         debug_assert_eq!(x.len(), self.ncols);
         debug_assert_eq!(y.len(), self.nrows);
-        let partial: Vec<f64> = y
-            .par_chunks_mut(ROW_CHUNK)
-            .enumerate()
-            .map(|(c, ys)| {
-                let base = c * ROW_CHUNK;
-                let mut s = 0.0;
-                for (k, yi) in ys.iter_mut().enumerate() {
-                    *yi = self.row_dot(base + k, x);
-                    s += x[base + k] * *yi;
-                }
-                s
-            })
-            .collect();
-        partial.iter().sum()
+        sum_by_chunks(y.par_chunks_mut(ROW_CHUNK), |base, ys| {
+            let mut s = 0.0;
+            for (k, yi) in ys.iter_mut().enumerate() {
+                *yi = self.row_dot(base + k, x);
+                s += x[base + k] * *yi;
+            }
+            s
+        })
     }
 
     /// (A x)_i for one row.
@@ -194,16 +188,30 @@ pub fn row_offsets(lengths: &[usize], out: &mut Vec<usize>) {
     }
 }
 
+/// `Σ_c f(c · ROW_CHUNK, item_c)` over `chunks`, an indexed parallel iterator over chunks of
+/// [`ROW_CHUNK`] rows (one vector's chunks, or several vectors' zipped): the terms are evaluated
+/// in parallel and added in chunk order. Every chunked sum of the solvers is taken this way, so
+/// a pass that forms its share of a dot product gives the bits of [`dot`], for any number of
+/// threads.
+pub fn sum_by_chunks<I>(chunks: I, f: impl Fn(usize, I::Item) -> f64 + Sync + Send) -> f64
+where
+    I: IndexedParallelIterator,
+{
+    let partial: Vec<f64> = chunks
+        .enumerate()
+        .map(|(c, item)| f(c * ROW_CHUNK, item))
+        .collect();
+    partial.iter().sum()
+}
+
 /// Dot product, summed in fixed-size chunks in a fixed order so the result does not depend on
 /// the number of threads.
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
-    let partial: Vec<f64> = a
-        .par_chunks(ROW_CHUNK)
-        .zip(b.par_chunks(ROW_CHUNK))
-        .map(|(x, y)| chunk_dot(x, y))
-        .collect();
-    partial.iter().sum()
+    sum_by_chunks(
+        a.par_chunks(ROW_CHUNK).zip(b.par_chunks(ROW_CHUNK)),
+        |_, (x, y)| chunk_dot(x, y),
+    )
 }
 
 /// `Σ a_i b_i` over one chunk of [`ROW_CHUNK`] entries, summed in order as [`dot`] sums each

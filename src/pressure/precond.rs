@@ -1,6 +1,6 @@
 //! Preconditioners for the Krylov solvers: z = M⁻¹ r with M ≈ A.
 
-use super::csr::{Csr, ROW_CHUNK, chunk_dot, dot};
+use super::csr::{Csr, ROW_CHUNK, chunk_dot, dot, sum_by_chunks};
 use rayon::prelude::*;
 
 /// An approximate inverse of the pressure matrix, applied once per Krylov iteration.
@@ -49,17 +49,15 @@ impl Preconditioner for Jacobi {
     }
 
     fn apply_dot(&self, r: &[f64], z: &mut [f64]) -> f64 {
-        let partial: Vec<f64> = z
+        let chunks = z
             .par_chunks_mut(ROW_CHUNK)
             .zip(r.par_chunks(ROW_CHUNK))
-            .zip(self.inv_diag.par_chunks(ROW_CHUNK))
-            .map(|((zs, rs), ds)| {
-                for ((zi, ri), di) in zs.iter_mut().zip(rs).zip(ds) {
-                    *zi = ri * di;
-                }
-                chunk_dot(rs, zs)
-            })
-            .collect();
-        partial.iter().sum()
+            .zip(self.inv_diag.par_chunks(ROW_CHUNK));
+        sum_by_chunks(chunks, |_, ((zs, rs), ds)| {
+            for ((zi, ri), di) in zs.iter_mut().zip(rs).zip(ds) {
+                *zi = ri * di;
+            }
+            chunk_dot(rs, zs)
+        })
     }
 }

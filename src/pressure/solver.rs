@@ -10,7 +10,7 @@
 //! relative residual.
 
 use super::amg::{Amg, AmgOptions};
-use super::csr::{Csr, ROW_CHUNK, axpy, dot, norm};
+use super::csr::{Csr, ROW_CHUNK, axpy, dot, norm, sum_by_chunks};
 use super::precond::{Jacobi, Preconditioner};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -97,19 +97,16 @@ fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
 /// r ← r − α q; returns ‖r‖, summed like [`dot`] (per chunk of [`ROW_CHUNK`] entries in
 /// order, then the chunks in order) so that it does not depend on the number of threads.
 fn update_residual(alpha: f64, q: &[f64], r: &mut [f64]) -> f64 {
-    let partial: Vec<f64> = r
-        .par_chunks_mut(ROW_CHUNK)
-        .zip(q.par_chunks(ROW_CHUNK))
-        .map(|(rs, qs)| {
-            let mut s = 0.0;
-            for (ri, qi) in rs.iter_mut().zip(qs) {
-                *ri -= alpha * qi;
-                s += *ri * *ri;
-            }
-            s
-        })
-        .collect();
-    partial.iter().sum::<f64>().sqrt()
+    let chunks = r.par_chunks_mut(ROW_CHUNK).zip(q.par_chunks(ROW_CHUNK));
+    sum_by_chunks(chunks, |_, (rs, qs)| {
+        let mut s = 0.0;
+        for (ri, qi) in rs.iter_mut().zip(qs) {
+            *ri -= alpha * qi;
+            s += *ri * *ri;
+        }
+        s
+    })
+    .sqrt()
 }
 
 /// x ← x + α p, then p ← z + β p, in one pass.
