@@ -303,6 +303,30 @@ impl Csr32 {
         super::csr::sparse_dot(&self.indices[lo..hi], &self.values[lo..hi], x)
     }
 
+    /// `out[k] ← seed(k, out[k]) + (A x)_i` for the consecutive rows `i = rows.start + k` of a
+    /// matrix with few entries per row (a prolongator: 2–3), each row summed in one accumulator
+    /// from its seed, in storage order. Walking the row pointers as a window, with each row's
+    /// slices taken once, costs about a third less than a [`Csr32::row_dot`] per row on such
+    /// short rows (its two-accumulator loop pays for itself only on long rows).
+    #[inline]
+    fn rows_dot_into(
+        &self,
+        rows: std::ops::Range<usize>,
+        x: &[f64],
+        out: &mut [f64],
+        seed: impl Fn(usize, f64) -> f64,
+    ) {
+        let ptr = &self.indptr[rows.start..=rows.end];
+        for (k, (o, w)) in out.iter_mut().zip(ptr.windows(2)).enumerate() {
+            let (lo, hi) = (w[0] as usize, w[1] as usize);
+            let mut s = seed(k, *o);
+            for (&j, &v) in self.indices[lo..hi].iter().zip(&self.values[lo..hi]) {
+                s += f64::from(v) * x[j as usize];
+            }
+            *o = s;
+        }
+    }
+
     /// y = A x, rows in parallel.
     fn matvec(&self, x: &[f64], y: &mut [f64]) {
         for_rows(y, |i| self.row_dot(i, x));
@@ -571,12 +595,11 @@ impl Amg {
         let omega = 2.0 * self.additive_weight / lev.rho;
         let xc = &w.x;
         sum_by_chunks(x.par_chunks_mut(ROW_CHUNK), |base, xs| {
-            for (k, xi) in xs.iter_mut().enumerate() {
-                let i = base + k;
-                *xi = omega * lev.inv_diag[i] * b[i] + tr.p.row_dot(i, xc);
-            }
+            let rows = base..base + xs.len();
+            let (d, bs) = (&lev.inv_diag[rows.clone()], &b[rows.clone()]);
+            tr.p.rows_dot_into(rows.clone(), xc, xs, |k, _| omega * d[k] * bs[k]);
             if with_dot {
-                chunk_dot(&b[base..base + xs.len()], xs)
+                chunk_dot(&b[rows], xs)
             } else {
                 0.0
             }
@@ -1347,9 +1370,8 @@ fn prolong_add(p: &Csr32, xc: &[f64], x: &mut [f64]) {
         .enumerate()
         .for_each(|(c, chunk)| {
             let base = c * ROW_CHUNK;
-            for (k, xi) in chunk.iter_mut().enumerate() {
-                *xi += p.row_dot(base + k, xc);
-            }
+            let rows = base..base + chunk.len();
+            p.rows_dot_into(rows, xc, chunk, |_, xi| xi);
         });
 }
 
