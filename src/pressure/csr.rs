@@ -1,7 +1,9 @@
 //! Compressed sparse row matrices and the few kernels the pressure solvers need.
 //!
 //! The pressure Poisson matrix is assembled straight into this form from the neighbour lists
-//! (no triplets), one row per unknown, columns sorted within each row.
+//! (no triplets), one row per unknown: the diagonal first, then the unknown neighbours in the
+//! order of the particle's neighbour list. No kernel here needs sorted columns; the AMG's
+//! products sort the rows they form.
 
 use rayon::prelude::*;
 

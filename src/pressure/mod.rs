@@ -144,8 +144,10 @@ pub fn assemble(
     rhs.resize(n, 0.0);
     anchored.resize(n, false);
     // Pass 2: fill each chunk of rows (matrix and right-hand side) in its own disjoint piece of
-    // the arrays, in parallel; columns sorted within the row (neighbour lists are nearly sorted
-    // already, as particles are kept in cell order).
+    // the arrays, in parallel. A row is the diagonal, then the unknown neighbours in list order,
+    // written where they are met: no row buffer and no sort (sorting each row cost about 2 ms
+    // per step at 125 000 particles; nothing downstream needs sorted columns, and the lists
+    // are nearly sorted anyway while particles are kept in cell order).
     const ROWS: usize = 1024;
     let mut pieces = Vec::with_capacity(n / ROWS + 1);
     {
@@ -171,7 +173,6 @@ pub fn assemble(
         .for_each(|(rows, cols, vals, (rhs, anchored))| {
             let base = indptr[rows.start];
             let first = rows.start;
-            let mut entries: Vec<(u32, f64)> = Vec::with_capacity(32);
             for row in rows {
                 let i = particle_of[row] as usize;
                 let at = indptr[row] - base;
@@ -182,7 +183,8 @@ pub fn assemble(
                     anchored[row - first] = is_anchored(r.n0_lap, 0.0);
                     continue;
                 }
-                entries.clear();
+                let mut len = 1;
+                let mut off = 0.0;
                 let (mut diag, mut dummies) = (0.0, 0.0);
                 for k in nb.range(i) {
                     let j = nb.j[k] as usize;
@@ -202,21 +204,17 @@ pub fn assemble(
                     }
                     diag += w;
                     if free(j) {
-                        entries.push((unknown_of[j], -w));
+                        cols[at + len] = unknown_of[j];
+                        vals[at + len] = -w;
+                        // The off-diagonal magnitudes summed in storage order, as
+                        // `anchored_rows` does.
+                        off += w.abs();
+                        len += 1;
                     }
                 }
                 rhs[row - first] = scale * source[i] + dummies;
-                entries.push((row as u32, diag));
-                entries.sort_unstable_by_key(|e| e.0);
-                // The off-diagonal magnitudes summed in storage order, as `anchored_rows` does.
-                let mut off = 0.0;
-                for (k, &(c, v)) in entries.iter().enumerate() {
-                    cols[at + k] = c;
-                    vals[at + k] = v;
-                    if c as usize != row {
-                        off += v.abs();
-                    }
-                }
+                cols[at] = row as u32;
+                vals[at] = diag;
                 anchored[row - first] = is_anchored(diag, off);
             }
         });
@@ -267,8 +265,8 @@ fn pin_floating_groups(m: &mut Csr, anchored: &[bool]) -> usize {
     // forward sweep reached completes the closure exactly.
     let mut reached = anchored.to_vec();
     let any_reached = |reached: &[bool], i: usize| m.row(i).0.iter().any(|&j| reached[j as usize]);
-    // The backward sweep looks at a row's columns from the highest down: the neighbour it
-    // most likely finds reached is in the row of cells above, at the end of the sorted row.
+    // The backward sweep looks at a row's columns from the last down: the neighbour it most
+    // likely finds reached is in the row of cells above, which the neighbour list visits last.
     let any_reached_above =
         |reached: &[bool], i: usize| m.row(i).0.iter().rev().any(|&j| reached[j as usize]);
     for i in (0..n).rev() {
