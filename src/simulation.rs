@@ -667,7 +667,7 @@ impl Simulation {
                 checkpoint_due = true;
             }
             // Checkpoints are taken only where the pressure preconditioner is rebuilt (at most
-            // `PRECONDITIONER_EVERY` − 1 steps later), so that a resumed run is identical.
+            // `PRECONDITIONER_MAX_AGE` − 1 steps later), so that a resumed run is identical.
             let at_rebuild = self.stepper.rebuild_due();
             if (interrupted || checkpoint_due) && at_rebuild {
                 series.flush().map_err(io)?;

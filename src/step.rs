@@ -135,6 +135,14 @@ pub struct Stepper {
     reorder_every: usize,
     /// Accumulated phase timings.
     pub timings: Timings,
+    /// Solves since the pressure preconditioner was rebuilt at a step where
+    /// [`Stepper::rebuild_due`] held, that solve included; 0 before the first one (a new or a
+    /// resumed run).
+    precond_age: u64,
+    /// PPE iterations of the solve at that rebuild.
+    fresh_iterations: usize,
+    /// PPE iterations of the last solve.
+    last_iterations: usize,
     /// Steps taken.
     pub steps: u64,
     /// PPE iterations summed over all steps.
@@ -151,18 +159,38 @@ pub fn make_solver(name: &str) -> Box<dyn PressureSolver> {
     }
 }
 
-/// Steps between rebuilds of the pressure preconditioner (the AMG hierarchy is built on the
-/// matrix of the step where it is rebuilt and reused, as a fixed symmetric positive definite
-/// preconditioner, for the following steps' matrices). The schedule depends only on the step
-/// number, and checkpoints are taken only at rebuild steps, so that a resumed run rebuilds
-/// exactly where an uninterrupted one does.
+/// Solves for which a pressure preconditioner is kept at least (the AMG hierarchy is built on
+/// the matrix of the step where it is rebuilt and reused, as a fixed symmetric positive
+/// definite preconditioner, for the following steps' matrices).
 pub const PRECONDITIONER_EVERY: u64 = 5;
 
+/// Solves for which a pressure preconditioner is kept at most.
+pub const PRECONDITIONER_MAX_AGE: u64 = 20;
+
+/// A preconditioner at least [`PRECONDITIONER_EVERY`] solves old is rebuilt once the last solve
+/// needed more than this many iterations beyond the solve it was built at.
+pub const PRECONDITIONER_SLACK: usize = 1;
+
 impl Stepper {
-    /// Whether the pressure preconditioner is rebuilt at the coming step: every
-    /// [`PRECONDITIONER_EVERY`] steps and whenever particles are reordered.
+    /// Whether the pressure preconditioner is rebuilt at the coming step: on the first step,
+    /// whenever particles are reordered, after [`PRECONDITIONER_MAX_AGE`] solves, and after
+    /// [`PRECONDITIONER_EVERY`] solves once the last one needed more than
+    /// [`PRECONDITIONER_SLACK`] iterations beyond the first.
+    ///
+    /// While the water is quiet (a body still in the air) the matrix barely changes and the
+    /// iterations do not grow with the hierarchy's age (19.2 at every age up to 5 in the full
+    /// `wedge-tilt0` run), so one hierarchy serves 20 steps; once the flow is violent a reused
+    /// hierarchy costs 3–5 iterations from the first step on, and it is rebuilt every 5 steps
+    /// as before. The rule depends on the step count and the iteration counts only, which a
+    /// run reproduces bit for bit; checkpoints are taken only where it holds, and a resumed
+    /// run starts with it holding (no hierarchy yet), so it rebuilds exactly where an
+    /// uninterrupted one does.
     pub fn rebuild_due(&self) -> bool {
-        self.steps.is_multiple_of(PRECONDITIONER_EVERY)
+        let age = self.precond_age;
+        age == 0
+            || age >= PRECONDITIONER_MAX_AGE
+            || (age >= PRECONDITIONER_EVERY
+                && self.last_iterations > self.fresh_iterations + PRECONDITIONER_SLACK)
             || (self.reorder_every > 0 && self.steps.is_multiple_of(self.reorder_every as u64))
     }
 
@@ -203,6 +231,9 @@ impl Stepper {
             timings: Timings::default(),
             steps: 0,
             ppe_iterations_total: 0,
+            precond_age: 0,
+            fresh_iterations: 0,
+            last_iterations: 0,
         }
     }
 
@@ -316,12 +347,19 @@ impl Stepper {
             })
             .collect();
         lap(&mut self.timings.assembly);
-        if self.rebuild_due() {
+        let rebuild = self.rebuild_due();
+        if rebuild {
             self.solver.invalidate();
         }
         let st = self
             .solver
             .solve(&sys.matrix, &sys.rhs, &mut x, self.tol, self.max_iter);
+        if rebuild {
+            (self.precond_age, self.fresh_iterations) = (1, st.iterations);
+        } else {
+            self.precond_age += 1;
+        }
+        self.last_iterations = st.iterations;
         lap(&mut self.timings.solve);
         self.timings.ppe_setup += st.precond_seconds;
 
