@@ -381,11 +381,17 @@ impl Stepper {
 
         // 7. Pressure-gradient correction at r*.
         let offset = match self.gradient {
-            GradientForm::Conservative => vec![0.0; p.len()],
-            GradientForm::LocalMinimum => operators::local_minimum(nb, &p.p, &p.kind),
+            GradientForm::Conservative => None,
+            GradientForm::LocalMinimum => Some(operators::local_minimum(nb, &p.p, &p.kind)),
         };
-        let grad =
-            operators::gradient_offset(nb, &r, &p.pos, &p.p, Some((&p.kind, head)), Some(&offset));
+        let grad = operators::gradient_offset(
+            nb,
+            &r,
+            &p.pos,
+            &p.p,
+            Some((&p.kind, head)),
+            offset.as_deref(),
+        );
         bodies.pressure_solved(p, dt);
         lap(&mut self.timings.operators);
         let c = dt / rho;

@@ -1214,16 +1214,27 @@ where
     }
 }
 
+/// Rows per task in the cycle's passes that form no sum across rows (products, residuals,
+/// prolongation, Jacobi updates): [`ROW_CHUNK`], or an eighth of a level too small for two
+/// such chunks, so that the coarse levels' passes are shared by the threads too. Their results
+/// do not depend on how the rows are split.
+fn pass_chunk(rows: usize) -> usize {
+    if rows >= 2 * ROW_CHUNK {
+        ROW_CHUNK
+    } else {
+        rows.div_ceil(8).max(64)
+    }
+}
+
 /// `out_i ← f(i)` for every row, in parallel over row chunks.
 fn for_rows(out: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
-    out.par_chunks_mut(ROW_CHUNK)
-        .enumerate()
-        .for_each(|(c, chunk)| {
-            let base = c * ROW_CHUNK;
-            for (k, o) in chunk.iter_mut().enumerate() {
-                *o = f(base + k);
-            }
-        });
+    let size = pass_chunk(out.len());
+    out.par_chunks_mut(size).enumerate().for_each(|(c, chunk)| {
+        let base = c * size;
+        for (k, o) in chunk.iter_mut().enumerate() {
+            *o = f(base + k);
+        }
+    });
 }
 
 /// Estimate of `λ_max(D⁻¹A)` by `steps` Lanczos steps on the symmetric `C = S A S`,
@@ -1366,13 +1377,12 @@ fn residual(a: &Csr32, b: &[f64], x: &[f64], r: &mut [f64]) {
 
 /// `x ← x + P x_c` (prolongation of the coarse correction).
 fn prolong_add(p: &Csr32, xc: &[f64], x: &mut [f64]) {
-    x.par_chunks_mut(ROW_CHUNK)
-        .enumerate()
-        .for_each(|(c, chunk)| {
-            let base = c * ROW_CHUNK;
-            let rows = base..base + chunk.len();
-            p.rows_dot_into(rows, xc, chunk, |_, xi| xi);
-        });
+    let size = pass_chunk(x.len());
+    x.par_chunks_mut(size).enumerate().for_each(|(c, chunk)| {
+        let base = c * size;
+        let rows = base..base + chunk.len();
+        p.rows_dot_into(rows, xc, chunk, |_, xi| xi);
+    });
 }
 
 /// One damped-Jacobi sweep `x ← x + ω D⁻¹ (b − A x)`; with `zero` the incoming `x` is
@@ -1391,9 +1401,10 @@ fn jacobi(
         return;
     }
     residual(a, b, x, t);
-    x.par_chunks_mut(ROW_CHUNK)
-        .zip(t.par_chunks(ROW_CHUNK))
-        .zip(inv_diag.par_chunks(ROW_CHUNK))
+    let size = pass_chunk(x.len());
+    x.par_chunks_mut(size)
+        .zip(t.par_chunks(size))
+        .zip(inv_diag.par_chunks(size))
         .for_each(|((xs, ts), ds)| {
             for ((xi, ti), di) in xs.iter_mut().zip(ts).zip(ds) {
                 *xi += omega * di * ti;
