@@ -8,9 +8,13 @@ use crate::math::{Real, Vector};
 use crate::output::{FrameIndex, Series, write_atomic};
 use crate::particles::{Kind, Particles};
 use crate::step::{StepStats, Stepper};
+use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Particles per rayon task in the scans over all particles between steps.
+const PARTICLES_PER_TASK: usize = 4096;
 
 /// A simulation in memory: the case, the particles and the stepper.
 pub struct Simulation {
@@ -328,6 +332,7 @@ impl Simulation {
         let (cmax, dt) = (self.case.time.max_courant, self.dt);
         let n_full = 0.95 * self.stepper.reference.n0;
         let step = self.stepper.steps;
+        let interior = self.interior_test(n_full);
         for i in 0..p.len() {
             let (x, u) = (p.pos[i], p.vel[i]);
             if !(x.x.is_finite()
@@ -348,7 +353,7 @@ impl Simulation {
                 ));
             }
             let courant = u.norm() * dt / l0;
-            if courant > cmax && p.kind[i] == Kind::Fluid && self.interior(i, n_full) {
+            if courant > cmax && p.kind[i] == Kind::Fluid && interior(i) {
                 return Err(format!(
                     "step {step}, t = {:.5} s: particle {} at ({:.4}, {:.4}) m has Courant number |u| dt/l0 = {courant:.2} > time.max_courant = {cmax} (|u| = {:.3} m/s)",
                     self.t,
@@ -379,13 +384,27 @@ impl Simulation {
         let p = &self.particles;
         let n_full = 0.95 * self.stepper.reference.n0;
         let near = self.bodies_near_fluid();
+        let interior = self.interior_test(n_full);
+        let counts = |i: usize| match p.kind[i] {
+            Kind::Fluid => interior(i),
+            _ => p.body[i] != crate::particles::NO_BODY && near[p.body[i] as usize],
+        };
+        // The largest speed of the particles that count, over chunks in parallel (a maximum is
+        // exact in any order). Within a chunk a particle is tested only if it is faster than
+        // the chunk's maximum so far, which no slower particle can change: the test, which
+        // reads the neighbour lists, then runs for a handful of particles per chunk instead of
+        // all of them.
         let umax = (0..p.len())
-            .filter(|&i| match p.kind[i] {
-                Kind::Fluid => self.interior(i, n_full),
-                _ => p.body[i] != crate::particles::NO_BODY && near[p.body[i] as usize],
-            })
-            .map(|i| p.vel[i].norm())
-            .fold(0.0, Real::max);
+            .into_par_iter()
+            .with_min_len(PARTICLES_PER_TASK)
+            .fold(
+                || 0.0,
+                |m: Real, i| {
+                    let u = p.vel[i].norm();
+                    if u > m && counts(i) { u } else { m }
+                },
+            )
+            .reduce(|| 0.0, Real::max);
         let l0 = self.case.particles.l0;
         let (surface, reach) = (self.case.surface_level(), self.stepper.reference.re);
         let umax = self
@@ -451,24 +470,26 @@ impl Simulation {
         near
     }
 
-    /// Whether particle `i` is interior fluid for the Courant check: full support (number density
-    /// at least `n_full`), not on the free surface, no free-surface neighbour and not in contact
-    /// with a body. Jets and
-    /// splashes, one or two particles thick and legitimately fast, are left out.
-    fn interior(&self, i: usize, n_full: Real) -> bool {
+    /// The test whether particle `i` is interior fluid for the time step and the Courant
+    /// check: full support (number density at least `n_full`), not on the free surface, no
+    /// free-surface neighbour and not in contact with a body. Jets and splashes, one or two
+    /// particles thick and legitimately fast, are left out. A closure over the state it reads,
+    /// so that scans over the particles can run in parallel.
+    fn interior_test(&self, n_full: Real) -> impl Fn(usize) -> bool + Sync + '_ {
         let (p, nb) = (&self.particles, &self.stepper.nb);
-        if p.surface[i] || p.n[i] < n_full || nb.offsets.len() != p.len() + 1 {
-            return false;
+        let (detector, pos_star) = (&self.stepper.detector, &self.stepper.pos_star);
+        let lists = nb.offsets.len() == p.len() + 1;
+        move |i| {
+            if !lists || p.surface[i] || p.n[i] < n_full {
+                return false;
+            }
+            // Fluid in contact with a body (the surface detector's body-contact rule) is left
+            // out as well: the jet sheet running up an entering wedge is never flagged free
+            // surface, and it is legitimately fast (Wagner: twice the wetting speed,
+            // 2ċ = πV/tan β, 27 m/s on a 20° side at 3.13 m/s).
+            !nb.j[nb.range(i)].iter().any(|&j| p.surface[j as usize])
+                && !detector.touches_body(i, &p.kind, &p.body, nb, pos_star)
         }
-        // Fluid in contact with a body (the surface detector's body-contact rule) is left out as
-        // well: the jet sheet running up an entering wedge is never flagged free surface, and it
-        // is legitimately fast (Wagner: twice the wetting speed, 2ċ = πV/tan β, 27 m/s on a 20°
-        // side at 3.13 m/s).
-        !nb.j[nb.range(i)].iter().any(|&j| p.surface[j as usize])
-            && !self
-                .stepper
-                .detector
-                .touches_body(i, &p.kind, &p.body, nb, &self.stepper.pos_star)
     }
 
     /// Names of the `series.csv` columns.
