@@ -692,6 +692,10 @@ impl Simulation {
             let at_rebuild = self.stepper.rebuild_due();
             if (interrupted || checkpoint_due) && at_rebuild {
                 series.flush().map_err(io)?;
+                // The checkpoint lists the frames written: they must be on disk first.
+                if let Some(f) = frames.as_mut() {
+                    f.finish().map_err(io)?;
+                }
                 checkpoint(self, &frames, next_frame, rows).map_err(io)?;
                 checkpoint_due = false;
             }
@@ -711,7 +715,10 @@ impl Simulation {
             // Keep the last state for inspection.
             if let Some(f) = frames.as_mut() {
                 let _ = f.write(self.t, &self.particles);
+                let _ = f.finish();
             }
+        } else if let Some(f) = frames.as_mut() {
+            f.finish().map_err(io)?;
         }
         let summary = self.summary(
             start.elapsed().as_secs_f64(),
