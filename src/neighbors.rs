@@ -83,18 +83,35 @@ impl CellGrid {
     /// Sorts particles into cells of side `size`. Fails if the box would need an absurd number
     /// of cells (a particle far outside the domain), which callers report as a blow-up.
     pub fn build(pos: &[Vector], size: Real) -> Result<Self, String> {
-        let (mut lo, mut hi) = (
+        // The bounding box, over chunks in parallel: minima and maxima are exact in any order.
+        let empty = (
             Vector::new(Real::MAX, Real::MAX),
             Vector::new(Real::MIN, Real::MIN),
+            true,
         );
-        for p in pos {
-            if !(p.x.is_finite() && p.y.is_finite()) {
-                return Err("a particle position is not finite".into());
-            }
-            lo.x = lo.x.min(p.x);
-            lo.y = lo.y.min(p.y);
-            hi.x = hi.x.max(p.x);
-            hi.y = hi.y.max(p.y);
+        let (mut lo, mut hi, finite) = pos
+            .par_chunks(4 * CHUNK)
+            .map(|ps| {
+                ps.iter().fold(empty, |(lo, hi, ok), p| {
+                    (
+                        Vector::new(lo.x.min(p.x), lo.y.min(p.y)),
+                        Vector::new(hi.x.max(p.x), hi.y.max(p.y)),
+                        ok && p.x.is_finite() && p.y.is_finite(),
+                    )
+                })
+            })
+            .reduce(
+                || empty,
+                |(l1, h1, ok1), (l2, h2, ok2)| {
+                    (
+                        Vector::new(l1.x.min(l2.x), l1.y.min(l2.y)),
+                        Vector::new(h1.x.max(h2.x), h1.y.max(h2.y)),
+                        ok1 && ok2,
+                    )
+                },
+            );
+        if !finite {
+            return Err("a particle position is not finite".into());
         }
         if pos.is_empty() {
             lo = Vector::ZERO;
