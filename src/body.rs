@@ -27,6 +27,7 @@
 
 use crate::math::{Real, Vector};
 use crate::particles::{Kind, Particles};
+use rayon::prelude::*;
 
 /// Sides flatter than this (degrees above the horizontal) slam flat: the spray-root speed of
 /// [`RigidBody::wetting_speed`] is bounded at its value for this angle, and such a side keeps
@@ -392,14 +393,18 @@ impl RigidBody {
 
 /// Places every body particle rigidly at the body's pose and gives it the rigid velocity.
 pub fn place_particles(bodies: &[RigidBody], p: &mut Particles) {
-    for i in 0..p.len() {
-        let b = p.body[i];
-        if b != crate::particles::NO_BODY {
-            let body = &bodies[b as usize];
-            p.pos[i] = body.to_world(p.local[i]);
-            p.vel[i] = body.velocity_at(p.local[i]);
-        }
-    }
+    p.pos
+        .par_iter_mut()
+        .zip(p.vel.par_iter_mut())
+        .zip(p.body.par_iter().zip(p.local.par_iter()))
+        .with_min_len(4096)
+        .for_each(|((pos, vel), (&b, &local))| {
+            if b != crate::particles::NO_BODY {
+                let body = &bodies[b as usize];
+                *pos = body.to_world(local);
+                *vel = body.velocity_at(local);
+            }
+        });
 }
 
 /// The pressure force and moment of the fluid on each body, integrated over its wall layer
@@ -646,28 +651,36 @@ pub fn keep_outside_bodies(bodies: &[RigidBody], p: &mut Particles, gap: Real) -
                 )
             },
         );
-        for i in 0..p.len() {
-            let x = p.pos[i];
-            if p.kind[i] != Kind::Fluid
-                || x.x < lo.x
-                || x.x > hi.x
-                || x.y < lo.y
-                || x.y > hi.y
-                || !inside(&poly, x)
-            {
-                continue;
-            }
-            let (foot, k) = nearest_on_outline(&poly, x);
-            let t = poly[(k + 1) % n] - poly[k];
-            let normal = (signed.signum() / t.norm()) * Vector::new(t.y, -t.x);
-            p.pos[i] = foot + gap * normal;
-            let rel = p.vel[i] - b.velocity_at(b.to_local(p.pos[i]));
-            let vn = rel.dot(normal);
-            if vn < 0.0 {
-                p.vel[i] -= vn * normal;
-            }
-            moved += 1;
-        }
+        // Each particle on its own, in parallel (the count is exact in any order).
+        moved += p
+            .pos
+            .par_iter_mut()
+            .zip(p.vel.par_iter_mut())
+            .zip(p.kind.par_iter())
+            .with_min_len(4096)
+            .map(|((pos, vel), kind)| {
+                let x = *pos;
+                if *kind != Kind::Fluid
+                    || x.x < lo.x
+                    || x.x > hi.x
+                    || x.y < lo.y
+                    || x.y > hi.y
+                    || !inside(&poly, x)
+                {
+                    return 0;
+                }
+                let (foot, k) = nearest_on_outline(&poly, x);
+                let t = poly[(k + 1) % n] - poly[k];
+                let normal = (signed.signum() / t.norm()) * Vector::new(t.y, -t.x);
+                *pos = foot + gap * normal;
+                let rel = *vel - b.velocity_at(b.to_local(*pos));
+                let vn = rel.dot(normal);
+                if vn < 0.0 {
+                    *vel -= vn * normal;
+                }
+                1
+            })
+            .sum::<usize>();
     }
     moved
 }

@@ -8,6 +8,7 @@
 
 use crate::math::{Real, Vector};
 use crate::particles::{Kind, NO_BODY, Particles};
+use rayon::prelude::*;
 
 /// Number of dummy layers behind the wall layer for a kernel radius `rmax`.
 pub fn dummy_layers(l0: Real, rmax: Real) -> usize {
@@ -78,32 +79,36 @@ pub fn add_block(
 /// of a tank are known exactly, so this last guard is geometric. Fluid resting against a wall
 /// sits l0/2 from the face and is never touched.
 pub fn keep_inside_tank(p: &mut Particles, width: Real, height: Real) -> usize {
-    let mut n = 0;
-    for i in 0..p.len() {
-        if p.kind[i] != Kind::Fluid {
-            continue;
-        }
-        let (x, u) = (&mut p.pos[i], &mut p.vel[i]);
-        let mut hit = false;
-        if x.y < 0.0 {
-            x.y = -x.y;
-            u.y = u.y.max(0.0);
-            hit = true;
-        }
-        if x.y <= height {
-            if x.x < 0.0 {
-                x.x = -x.x;
-                u.x = u.x.max(0.0);
-                hit = true;
-            } else if x.x > width {
-                x.x = 2.0 * width - x.x;
-                u.x = u.x.min(0.0);
+    // Each particle on its own, in parallel (the count is exact in any order).
+    p.pos
+        .par_iter_mut()
+        .zip(p.vel.par_iter_mut())
+        .zip(p.kind.par_iter())
+        .with_min_len(4096)
+        .map(|((x, u), k)| {
+            if *k != Kind::Fluid {
+                return 0;
+            }
+            let mut hit = false;
+            if x.y < 0.0 {
+                x.y = -x.y;
+                u.y = u.y.max(0.0);
                 hit = true;
             }
-        }
-        n += hit as usize;
-    }
-    n
+            if x.y <= height {
+                if x.x < 0.0 {
+                    x.x = -x.x;
+                    u.x = u.x.max(0.0);
+                    hit = true;
+                } else if x.x > width {
+                    x.x = 2.0 * width - x.x;
+                    u.x = u.x.min(0.0);
+                    hit = true;
+                }
+            }
+            hit as usize
+        })
+        .sum()
 }
 
 #[cfg(test)]

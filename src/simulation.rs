@@ -323,7 +323,8 @@ impl Simulation {
         }
     }
 
-    /// Stops on non-finite values or particles far outside the tank.
+    /// Stops on non-finite values or particles far outside the tank, or an interior fluid
+    /// particle beyond `time.max_courant`; the error names the first such particle in order.
     fn check_health(&self) -> Result<(), String> {
         let p = &self.particles;
         let (w, h) = (self.case.tank.width, self.case.tank.height);
@@ -333,38 +334,60 @@ impl Simulation {
         let n_full = 0.95 * self.stepper.reference.n0;
         let step = self.stepper.steps;
         let interior = self.interior_test(n_full);
-        for i in 0..p.len() {
+        let finite = |i: usize| {
             let (x, u) = (p.pos[i], p.vel[i]);
-            if !(x.x.is_finite()
+            x.x.is_finite()
                 && x.y.is_finite()
                 && u.x.is_finite()
                 && u.y.is_finite()
-                && p.p[i].is_finite())
-            {
-                return Err(format!(
-                    "step {step}, t = {:.5} s: particle {} has a non-finite position, velocity or pressure",
-                    self.t, p.id[i]
-                ));
-            }
-            if x.x < -margin || x.x > w + margin || x.y < -margin || x.y > h + 2.0 * margin {
-                return Err(format!(
-                    "step {step}, t = {:.5} s: particle {} left the domain at ({:.4}, {:.4}) m",
-                    self.t, p.id[i], x.x, x.y
-                ));
-            }
-            let courant = u.norm() * dt / l0;
-            if courant > cmax && p.kind[i] == Kind::Fluid && interior(i) {
-                return Err(format!(
-                    "step {step}, t = {:.5} s: particle {} at ({:.4}, {:.4}) m has Courant number |u| dt/l0 = {courant:.2} > time.max_courant = {cmax} (|u| = {:.3} m/s)",
-                    self.t,
-                    p.id[i],
-                    x.x,
-                    x.y,
-                    u.norm()
-                ));
-            }
-        }
-        Ok(())
+                && p.p[i].is_finite()
+        };
+        let outside = |i: usize| {
+            let x = p.pos[i];
+            x.x < -margin || x.x > w + margin || x.y < -margin || x.y > h + 2.0 * margin
+        };
+        let courant = |i: usize| p.vel[i].norm() * dt / l0;
+        let fails = |i: usize| {
+            !finite(i)
+                || outside(i)
+                || (courant(i) > cmax && p.kind[i] == Kind::Fluid && interior(i))
+        };
+        // Chunks searched in parallel, each in order; the first chunk with a failing particle
+        // gives the particle a loop in order would stop at.
+        let n = p.len();
+        let Some(i) = (0..n.div_ceil(PARTICLES_PER_TASK))
+            .into_par_iter()
+            .map(|c| {
+                let lo = c * PARTICLES_PER_TASK;
+                (lo..(lo + PARTICLES_PER_TASK).min(n)).find(|&i| fails(i))
+            })
+            .find_first(Option::is_some)
+            .flatten()
+        else {
+            return Ok(());
+        };
+        let (x, u) = (p.pos[i], p.vel[i]);
+        Err(if !finite(i) {
+            format!(
+                "step {step}, t = {:.5} s: particle {} has a non-finite position, velocity or pressure",
+                self.t, p.id[i]
+            )
+        } else if outside(i) {
+            format!(
+                "step {step}, t = {:.5} s: particle {} left the domain at ({:.4}, {:.4}) m",
+                self.t, p.id[i], x.x, x.y
+            )
+        } else {
+            format!(
+                "step {step}, t = {:.5} s: particle {} at ({:.4}, {:.4}) m has Courant number |u| dt/l0 = {:.2} > time.max_courant = {cmax} (|u| = {:.3} m/s)",
+                self.t,
+                p.id[i],
+                x.x,
+                x.y,
+                courant(i),
+                u.norm()
+            )
+        })
     }
 
     /// The length of the next step: the case's fixed dt, or for `dt = "auto"`
