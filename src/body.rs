@@ -397,7 +397,7 @@ pub fn place_particles(bodies: &[RigidBody], p: &mut Particles) {
         .par_iter_mut()
         .zip(p.vel.par_iter_mut())
         .zip(p.body.par_iter().zip(p.local.par_iter()))
-        .with_min_len(4096)
+        .with_min_len(crate::parallel::PARTICLES_PER_TASK)
         .for_each(|((pos, vel), (&b, &local))| {
             if b != crate::particles::NO_BODY {
                 let body = &bodies[b as usize];
@@ -657,7 +657,7 @@ pub fn keep_outside_bodies(bodies: &[RigidBody], p: &mut Particles, gap: Real) -
             .par_iter_mut()
             .zip(p.vel.par_iter_mut())
             .zip(p.kind.par_iter())
-            .with_min_len(4096)
+            .with_min_len(crate::parallel::PARTICLES_PER_TASK)
             .map(|((pos, vel), kind)| {
                 let x = *pos;
                 if *kind != Kind::Fluid

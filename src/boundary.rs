@@ -84,7 +84,7 @@ pub fn keep_inside_tank(p: &mut Particles, width: Real, height: Real) -> usize {
         .par_iter_mut()
         .zip(p.vel.par_iter_mut())
         .zip(p.kind.par_iter())
-        .with_min_len(4096)
+        .with_min_len(crate::parallel::PARTICLES_PER_TASK)
         .map(|((x, u), k)| {
             if *k != Kind::Fluid {
                 return 0;

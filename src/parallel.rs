@@ -11,6 +11,12 @@
 //! −20 ms per step. Results do not change: every reduction is ordered by row chunks, not by
 //! threads.
 
+/// Particles per rayon task in the loops between steps that stream over all particles (the
+/// time step's speed scan, the health check, keeping particles inside the tank and outside
+/// the bodies, placing body particles): each particle costs a few nanoseconds there, so tasks
+/// must be large for the hand-over to pay.
+pub const PARTICLES_PER_TASK: usize = 4096;
+
 /// Runs `f` on a worker thread of the current rayon pool (on the calling thread if it is
 /// already one) and returns its result.
 pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {

@@ -6,15 +6,13 @@ use crate::case::Case;
 use crate::checkpoint::{self, OutputState};
 use crate::math::{Real, Vector};
 use crate::output::{FrameIndex, Series, write_atomic};
+use crate::parallel::PARTICLES_PER_TASK;
 use crate::particles::{Kind, Particles};
 use crate::step::{StepStats, Stepper};
 use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Particles per rayon task in the scans over all particles between steps.
-const PARTICLES_PER_TASK: usize = 4096;
 
 /// A simulation in memory: the case, the particles and the stepper.
 pub struct Simulation {

@@ -207,8 +207,9 @@ struct Knobs {
     cheb_lower: f64,
     /// Lanczos estimates (if requested above) only on levels `l ≥ lanczos_from_level`.
     /// Default 0. On the finest level 5 steps, each a product with `A_F` and two vector
-    /// passes, cost 4.3–4.5 ms per build at 125 000 particles on 2 threads (about 0.9 ms per
-    /// step with a build every 5 steps), against about two CG iterations saved on every step.
+    /// passes, cost 4.3–4.5 ms per build at 125 000 particles on 2 threads (at most about 0.9 ms
+    /// per step, with a build every 5 to 20 steps), against about two CG iterations saved on
+    /// every step.
     lanczos_from_level: usize,
     /// Strength threshold on level `l` is `θ · theta_decay^l` (decay made no difference).
     theta_decay: f64,
@@ -1258,16 +1259,14 @@ fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
     });
     let nv = norm(&v);
     let mut sv = vec![0.0; n];
-    let chunks = v
-        .par_chunks_mut(ROW_CHUNK)
-        .zip(sv.par_chunks_mut(ROW_CHUNK));
-    sum_by_chunks(chunks, |base, (vs, svs)| {
-        for (k, (x, o)) in vs.iter_mut().zip(svs.iter_mut()).enumerate() {
+    v.par_iter_mut()
+        .zip(sv.par_iter_mut())
+        .zip(scale.par_iter())
+        .with_min_len(ROW_CHUNK)
+        .for_each(|((x, o), s)| {
             *x /= nv;
-            *o = *x * scale[base + k];
-        }
-        0.0
-    });
+            *o = *x * s;
+        });
     let mut v_prev = vec![0.0; n];
     let mut w = vec![0.0; n];
     let (mut alphas, mut betas) = (Vec::new(), Vec::new());
@@ -1300,18 +1299,14 @@ fn lanczos_max(a: &Csr, inv_diag: &[f64], steps: usize) -> f64 {
         betas.push(beta);
         // v_prev ← v, v ← w / β, and S v for the next product.
         std::mem::swap(&mut v_prev, &mut v);
-        let w = &w;
-        let chunks = v
-            .par_chunks_mut(ROW_CHUNK)
-            .zip(sv.par_chunks_mut(ROW_CHUNK));
-        sum_by_chunks(chunks, |base, (vs, svs)| {
-            for (k, (vi, o)) in vs.iter_mut().zip(svs.iter_mut()).enumerate() {
-                let i = base + k;
-                *vi = w[i] / beta;
-                *o = *vi * scale[i];
-            }
-            0.0
-        });
+        v.par_iter_mut()
+            .zip(sv.par_iter_mut())
+            .zip(w.par_iter().zip(scale.par_iter()))
+            .with_min_len(ROW_CHUNK)
+            .for_each(|((vi, o), (wi, s))| {
+                *vi = wi / beta;
+                *o = *vi * s;
+            });
     }
     betas.truncate(alphas.len().saturating_sub(1));
     let lambda = tridiagonal_max_eigenvalue(&alphas, &betas);
