@@ -156,6 +156,141 @@ impl Csr {
     }
 }
 
+/// The values of a [`Csr`] as its products read them when they fit: each row's first entry
+/// (the diagonal, in the pressure matrix) in `f64`, the others in `f32`, over the matrix's own
+/// row pointers and column indices. A product then streams 8 bytes per entry instead of 12,
+/// which is what it is limited by once the matrix no longer stays in cache (≈ 470 000
+/// unknowns and more; BENCHMARKS.md). The copy is exact or not used: [`NarrowValues::assign`]
+/// reports whether every entry but the rows' first converts to `f32` and back unchanged
+/// ([`crate::pressure::assemble`] rounds the pressure matrix's weights to `f32` so that it
+/// does), and [`NarrowValues::row_dot`] sums the terms in the order of [`sparse_dot`], so the
+/// products have the bits of [`Csr::row_dot`].
+#[derive(Clone, Debug, Default)]
+pub struct NarrowValues {
+    /// The first entry of each row (0 for an empty row).
+    first: Vec<f64>,
+    /// Every entry in `f32`, at the matrix's positions; a row's first position is not read.
+    rest: Vec<f32>,
+}
+
+impl NarrowValues {
+    /// Makes `self` the narrow copy of `a`'s values, reusing its storage; returns whether it
+    /// is exact (only then may it stand for `a`).
+    pub fn assign(&mut self, a: &Csr) -> bool {
+        const ENTRIES: usize = 16 * ROW_CHUNK;
+        self.rest.resize(a.nnz(), 0.0);
+        // Every entry rounded, counting those that change: a straight pass over the values
+        // (the rows' first entries, kept in `f64`, are discounted below).
+        let changed: usize = self
+            .rest
+            .par_chunks_mut(ENTRIES)
+            .zip(a.values.par_chunks(ENTRIES))
+            .map(|(o, v)| {
+                let mut changed = 0;
+                for (o, v) in o.iter_mut().zip(v) {
+                    *o = *v as f32;
+                    changed += (f64::from(*o) != *v) as usize;
+                }
+                changed
+            })
+            .sum();
+        self.first.resize(a.nrows, 0.0);
+        let changed_first: usize = self
+            .first
+            .par_chunks_mut(ROW_CHUNK)
+            .enumerate()
+            .map(|(c, f)| {
+                let mut changed = 0;
+                for (k, fi) in f.iter_mut().enumerate() {
+                    let i = c * ROW_CHUNK + k;
+                    let (lo, hi) = (a.indptr[i], a.indptr[i + 1]);
+                    *fi = if lo < hi { a.values[lo] } else { 0.0 };
+                    changed += (lo < hi && f64::from(*fi as f32) != *fi) as usize;
+                }
+                changed
+            })
+            .sum();
+        changed == changed_first
+    }
+
+    /// The storage for a matrix of `nrows` rows and `nnz` entries, for a writer that fills it
+    /// row by row ([`crate::pressure::assemble`]): the rows' first entries and all entries.
+    pub fn storage(&mut self, nrows: usize, nnz: usize) -> (&mut [f64], &mut [f32]) {
+        self.first.resize(nrows, 0.0);
+        self.rest.resize(nnz, 0.0);
+        (&mut self.first, &mut self.rest)
+    }
+
+    /// Sets row `i`'s first entry (after `a`'s changed).
+    pub fn set_first(&mut self, i: usize, v: f64) {
+        self.first[i] = v;
+    }
+
+    /// Whether `self` is the exact narrow copy of `a` (what [`NarrowValues::assign`] would make
+    /// of it, and exact).
+    pub fn is_copy_of(&self, a: &Csr) -> bool {
+        self.first.len() == a.nrows
+            && self.rest.len() == a.nnz()
+            && (0..a.nrows).all(|i| {
+                let (lo, hi) = (a.indptr[i], a.indptr[i + 1]);
+                (lo..hi).all(|k| {
+                    let v = a.values[k];
+                    if k == lo {
+                        self.first[i].to_bits() == v.to_bits()
+                    } else {
+                        f64::from(self.rest[k]).to_bits() == v.to_bits()
+                    }
+                })
+            })
+    }
+
+    /// (A x)_i for one row of `a`, the matrix `self` was assigned from: the bits of
+    /// [`Csr::row_dot`] (the same products, summed in the same two interleaved partial sums).
+    #[inline]
+    pub fn row_dot(&self, a: &Csr, i: usize, x: &[f64]) -> f64 {
+        let (lo, hi) = (a.indptr[i], a.indptr[i + 1]);
+        let Some((&c0, c)) = a.indices[lo..hi].split_first() else {
+            return 0.0;
+        };
+        let v = &self.rest[lo + 1..hi];
+        // Positions 0, 2, 4, … go to the first partial sum, 1, 3, 5, … to the second, as in
+        // `sparse_dot`; position 0 is the row's first entry.
+        let mut s = [0.0 + self.first[i] * x[c0 as usize], 0.0];
+        let (cc, vc) = (c.chunks_exact(2), v.chunks_exact(2));
+        let (cr, vr) = (cc.remainder(), vc.remainder());
+        for (c2, v2) in cc.zip(vc) {
+            s[1] += f64::from(v2[0]) * x[c2[0] as usize];
+            s[0] += f64::from(v2[1]) * x[c2[1] as usize];
+        }
+        if let (Some(j), Some(a)) = (cr.first(), vr.first()) {
+            s[1] += f64::from(*a) * x[*j as usize];
+        }
+        s[0] + s[1]
+    }
+
+    /// y = A x, rows in parallel (the bits of [`Csr::matvec`]).
+    pub fn matvec(&self, a: &Csr, x: &[f64], y: &mut [f64]) {
+        y.par_chunks_mut(ROW_CHUNK).enumerate().for_each(|(c, ys)| {
+            let base = c * ROW_CHUNK;
+            for (k, yi) in ys.iter_mut().enumerate() {
+                *yi = self.row_dot(a, base + k, x);
+            }
+        });
+    }
+
+    /// y = A x and returns x·y (the bits of [`Csr::matvec_dot`]).
+    pub fn matvec_dot(&self, a: &Csr, x: &[f64], y: &mut [f64]) -> f64 {
+        sum_by_chunks(y.par_chunks_mut(ROW_CHUNK), |base, ys| {
+            let mut s = 0.0;
+            for (k, yi) in ys.iter_mut().enumerate() {
+                *yi = self.row_dot(a, base + k, x);
+                s += x[base + k] * *yi;
+            }
+            s
+        })
+    }
+}
+
 /// `Σ_k v_k x[c_k]`, the product of one sparse row with a dense vector, summed in two
 /// interleaved partial sums (even and odd positions, added at the end): a fixed order, so the
 /// result does not depend on the number of threads. One running sum makes each row a chain of
@@ -243,6 +378,71 @@ pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A 2D 5-point-like matrix with rows of 1 to 9 entries, diagonal first, off-diagonal
+    /// values `f32` numbers and diagonals not (their `f64` sums).
+    fn mixed_rows() -> Csr {
+        let n = 3000;
+        let mut t = Vec::new();
+        for i in 0..n {
+            let mut d = 0.0;
+            for k in 0..(i % 9) {
+                let j = (i * 7 + k * 13 + 1) % n;
+                let w = (0.1 + ((i * 31 + k * 17) % 97) as f64 / 97.0) as f32 as f64 / 3.0;
+                let w = w as f32 as f64;
+                t.push((i, j, -w));
+                d += w * 1.000_000_1;
+            }
+            t.push((i, i, d + 1.0 / 3.0));
+        }
+        let m = Csr::from_triplets(n, n, &t);
+        // Diagonal first in every row, as the pressure matrix stores it.
+        let mut out = Csr::with_capacity(n, n, m.nnz());
+        for i in 0..n {
+            let (c, v) = m.row(i);
+            let k = c.iter().position(|&j| j as usize == i).unwrap();
+            out.indices.push(c[k]);
+            out.values.push(v[k]);
+            for (q, (&j, &a)) in c.iter().zip(v).enumerate() {
+                if q != k {
+                    out.indices.push(j);
+                    out.values.push(a);
+                }
+            }
+            out.indptr.push(out.indices.len());
+        }
+        out
+    }
+
+    #[test]
+    fn narrow_products_have_the_bits_of_the_full_ones() {
+        let a = mixed_rows();
+        assert!(a.diagonal().iter().any(|&d| f64::from(d as f32) != d));
+        let mut nv = NarrowValues::default();
+        assert!(nv.assign(&a));
+        assert!(nv.is_copy_of(&a));
+        let x: Vec<f64> = (0..a.ncols)
+            .map(|i| ((i * 37 % 101) as f64 - 50.0) / 7.0)
+            .collect();
+        let (mut y1, mut y2) = (vec![0.0; a.nrows], vec![0.0; a.nrows]);
+        let d1 = a.matvec_dot(&x, &mut y1);
+        let d2 = nv.matvec_dot(&a, &x, &mut y2);
+        assert_eq!(d1.to_bits(), d2.to_bits());
+        assert!(y1.iter().zip(&y2).all(|(p, q)| p.to_bits() == q.to_bits()));
+        nv.matvec(&a, &x, &mut y2);
+        assert!(y1.iter().zip(&y2).all(|(p, q)| p.to_bits() == q.to_bits()));
+    }
+
+    #[test]
+    fn a_value_that_is_not_an_f32_number_refuses_the_narrow_copy() {
+        let mut a = mixed_rows();
+        let mut nv = NarrowValues::default();
+        // An off-diagonal entry (the second of row 5) that f32 cannot hold.
+        let k = a.indptr[5] + 1;
+        a.values[k] += 1e-12;
+        assert!(!nv.assign(&a));
+        assert!(!nv.is_copy_of(&a));
+    }
 
     #[test]
     fn triplets_sum_duplicates_and_transpose_round_trips() {

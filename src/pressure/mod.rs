@@ -34,7 +34,7 @@ use crate::kernel::Reference;
 use crate::math::{Real, Vector};
 use crate::neighbors::Neighbors;
 use crate::particles::Kind;
-use csr::Csr;
+use csr::{Csr, NarrowValues};
 use rayon::prelude::*;
 
 /// Marks a particle that is not an unknown of the PPE.
@@ -45,6 +45,9 @@ pub const NOT_UNKNOWN: u32 = u32::MAX;
 pub struct PressureSystem {
     /// The matrix, one row per unknown.
     pub matrix: Csr,
+    /// Its values as CG's products read them (diagonals in `f64`, the rest in `f32`: exact,
+    /// see [`single`]), written with them.
+    pub narrow: NarrowValues,
     /// The right-hand side.
     pub rhs: Vec<Real>,
     /// Unknown index of each particle, or [`NOT_UNKNOWN`].
@@ -79,6 +82,7 @@ pub fn assemble(
     let np = kind.len();
     let PressureSystem {
         matrix: m,
+        narrow,
         rhs,
         unknown_of,
         particle_of,
@@ -130,7 +134,7 @@ pub fn assemble(
                 .range(i)
                 .filter(|&k| {
                     let j = nb.j[k] as usize;
-                    enters(j, wl[k]) && free(j)
+                    enters(j, single(wl[k])) && free(j)
                 })
                 .count()
         })
@@ -143,6 +147,7 @@ pub fn assemble(
     m.values.resize(nnz, 0.0);
     rhs.resize(n, 0.0);
     anchored.resize(n, false);
+    let (firsts, narrow_values) = narrow.storage(n, nnz);
     // Pass 2: fill each chunk of rows (matrix and right-hand side) in its own disjoint piece of
     // the arrays, in parallel. A row is the diagonal, then the unknown neighbours in list order,
     // written where they are met: no row buffer and no sort (sorting each row cost about 2 ms
@@ -152,6 +157,7 @@ pub fn assemble(
     let mut pieces = Vec::with_capacity(n / ROWS + 1);
     {
         let (mut cols, mut vals) = (&mut m.indices[..], &mut m.values[..]);
+        let (mut firsts, mut nvals) = (firsts, narrow_values);
         let mut rhs_rest = &mut rhs[..];
         let mut anchored_rest = &mut anchored[..];
         let mut first = 0;
@@ -160,17 +166,19 @@ pub fn assemble(
             let len = m.indptr[last] - m.indptr[first];
             let (a, ra) = std::mem::take(&mut cols).split_at_mut(len);
             let (b, rb) = std::mem::take(&mut vals).split_at_mut(len);
+            let (e, re) = std::mem::take(&mut nvals).split_at_mut(len);
+            let (f, rf) = std::mem::take(&mut firsts).split_at_mut(last - first);
             let (c, rc) = std::mem::take(&mut rhs_rest).split_at_mut(last - first);
             let (d, rd) = std::mem::take(&mut anchored_rest).split_at_mut(last - first);
-            pieces.push((first..last, a, b, (c, d)));
-            (cols, vals, rhs_rest, anchored_rest) = (ra, rb, rc, rd);
+            pieces.push((first..last, (a, b), (e, f), (c, d)));
+            (cols, vals, nvals, firsts, rhs_rest, anchored_rest) = (ra, rb, re, rf, rc, rd);
             first = last;
         }
     }
     let indptr = &m.indptr;
     pieces
         .into_par_iter()
-        .for_each(|(rows, cols, vals, (rhs, anchored))| {
+        .for_each(|(rows, (cols, vals), (nvals, firsts), (rhs, anchored))| {
             let base = indptr[rows.start];
             let first = rows.start;
             for row in rows {
@@ -179,6 +187,7 @@ pub fn assemble(
                 if !free(i) {
                     cols[at] = row as u32;
                     vals[at] = r.n0_lap;
+                    firsts[row - first] = r.n0_lap;
                     rhs[row - first] = 0.0;
                     anchored[row - first] = is_anchored(r.n0_lap, 0.0);
                     continue;
@@ -188,7 +197,7 @@ pub fn assemble(
                 let (mut diag, mut dummies) = (0.0, 0.0);
                 for k in nb.range(i) {
                     let j = nb.j[k] as usize;
-                    let w = wl[k];
+                    let w = single(wl[k]);
                     if w != 0.0 && kind[j] == Kind::Dummy {
                         // A wet dummy: W_ij (P_i − P_j) = −W_ij ρ g·r_ij moves to the right; a dry
                         // one is a zero-pressure neighbour.
@@ -206,6 +215,7 @@ pub fn assemble(
                     if free(j) {
                         cols[at + len] = unknown_of[j];
                         vals[at + len] = -w;
+                        nvals[at + len] = -w as f32;
                         // The off-diagonal magnitudes summed in storage order, as
                         // `anchored_rows` does.
                         off += w.abs();
@@ -215,11 +225,34 @@ pub fn assemble(
                 rhs[row - first] = scale * source[i] + dummies;
                 cols[at] = row as u32;
                 vals[at] = diag;
+                firsts[row - first] = diag;
                 anchored[row - first] = is_anchored(diag, off);
             }
         });
     debug_assert!(*anchored == anchored_rows(m));
-    *pinned = pin_floating_groups(m, anchored);
+    let pinned_rows = pin_floating_groups(m, anchored);
+    // A pinned row's diagonal, its first entry, changed: the narrow copy follows.
+    for &i in &pinned_rows {
+        narrow.set_first(i, m.values[m.indptr[i]]);
+    }
+    *pinned = pinned_rows.len();
+    debug_assert!(narrow.is_copy_of(m));
+}
+
+/// A pair's weight W_ij as the PPE uses it: the Laplacian kernel's weight rounded to the
+/// nearest `f32` (relative change ≤ 2⁻²⁴), everywhere the system reads it (off-diagonal −W_ij,
+/// the diagonal's sum, a wet dummy's right-hand side). The paper is silent on the precision of
+/// the matrix. Rounded this way its off-diagonal entries are `f32` numbers, so CG multiplies by
+/// a copy of 8 instead of 12 bytes per entry with the same bits
+/// ([`csr::NarrowValues`]; the speed of the products once the matrix outgrows the cache), and
+/// the system stays exactly consistent: each diagonal is the `f64` sum of its row's rounded
+/// weights, so a row of the interior still sums to zero. Against the unrounded weights the
+/// solution moves by 0.3–1.3 × 10⁻⁸ of max |P| on six systems written by the wedge and dam-break
+/// steps, the size of the change that the solver's tolerance (relative residual 10⁻⁸) itself
+/// allows (0.1–0.8 × 10⁻⁸), with the same CG iterations (BENCHMARKS.md).
+#[inline]
+fn single(w: f64) -> f64 {
+    w as f32 as f64
 }
 
 /// Whether a row with diagonal `d` and off-diagonal magnitudes summing to `off` is strictly
@@ -252,9 +285,9 @@ fn anchored_rows(m: &Csr) -> Vec<bool> {
 }
 
 /// Finds connected groups of unknowns whose rows are all exactly balanced (no Dirichlet
-/// neighbour) and doubles the diagonal of each such group's first row. Returns how many.
+/// neighbour) and doubles the diagonal of each such group's first row. Returns those rows.
 /// `anchored` marks the strictly dominant rows ([`anchored_rows`]).
-fn pin_floating_groups(m: &mut Csr, anchored: &[bool]) -> usize {
+fn pin_floating_groups(m: &mut Csr, anchored: &[bool]) -> Vec<usize> {
     let n = m.nrows;
     // Everything reachable from an anchored row is anchored. Rows are in cell order, so two
     // sweeps in row order carry "reached" across most of the fluid over contiguous memory
@@ -290,7 +323,7 @@ fn pin_floating_groups(m: &mut Csr, anchored: &[bool]) -> usize {
         }
     }
     // Each remaining group gets its first row tied to P = 0.
-    let mut pinned = 0;
+    let mut pinned = Vec::new();
     for i in 0..n {
         if reached[i] {
             continue;
@@ -303,7 +336,7 @@ fn pin_floating_groups(m: &mut Csr, anchored: &[bool]) -> usize {
         } else {
             1.0
         };
-        pinned += 1;
+        pinned.push(i);
         // Mark the whole group.
         reached[i] = true;
         let mut queue = vec![i as u32];
@@ -420,8 +453,9 @@ mod tests {
         let nb = crate::neighbors::build(&p, &r).unwrap();
         let head = Vector::new(0.0, -9800.0);
         let dirichlet = [false, true, false];
-        let w_dummy = crate::kernel::weight(2f64.sqrt() * l0, r.re_lap);
-        let w_fluid = crate::kernel::weight(l0, r.re_lap);
+        // The weights as the PPE uses them (rounded to f32, see `single`).
+        let w_dummy = single(crate::kernel::weight(2f64.sqrt() * l0, r.re_lap));
+        let w_fluid = single(crate::kernel::weight(l0, r.re_lap));
         // Diagonal and right-hand side of particle 0's row for a previous pressure p0.
         let row0 = |p0: Real| {
             let mut sys = PressureSystem::default();
@@ -474,7 +508,7 @@ mod tests {
         ];
         let mut m = Csr::from_triplets(5, 5, &t);
         let anchored = anchored_rows(&m);
-        assert_eq!(pin_floating_groups(&mut m, &anchored), 2);
+        assert_eq!(pin_floating_groups(&mut m, &anchored), vec![2, 4]);
         assert_eq!(m.diagonal(), vec![3.0, 1.0, 2.0, 1.0, 1.0]);
     }
 
@@ -505,7 +539,7 @@ mod tests {
         t.extend(path(5, false));
         let mut m = Csr::from_triplets(10, 10, &t);
         let anchored = anchored_rows(&m);
-        assert_eq!(pin_floating_groups(&mut m, &anchored), 1);
+        assert_eq!(pin_floating_groups(&mut m, &anchored), vec![5]);
         let d = m.diagonal();
         assert_eq!(&d[..5], &[1.0, 2.0, 2.0, 2.0, 2.0]);
         assert_eq!(&d[5..], &[2.0, 2.0, 1.0, 2.0, 2.0]);
@@ -549,6 +583,7 @@ mod tests {
             // was pinned, so the matrix is as written).
             assert_eq!(kept.pinned, 0);
             assert_eq!(kept.anchored, anchored_rows(&kept.matrix));
+            assert!(kept.narrow.is_copy_of(&kept.matrix));
             assert!(kept.anchored.iter().any(|&a| a) && kept.anchored.iter().any(|&a| !a));
         }
     }

@@ -10,7 +10,7 @@
 //! relative residual.
 
 use super::amg::{Amg, AmgOptions};
-use super::csr::{Csr, ROW_CHUNK, axpy, dot, norm, sum_by_chunks};
+use super::csr::{Csr, NarrowValues, ROW_CHUNK, axpy, dot, norm, sum_by_chunks};
 use super::precond::{Jacobi, Preconditioner};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -72,8 +72,14 @@ pub trait PressureSolver: Send {
 
     /// Solves A x = b from the initial guess in `x`, to relative residual `tol`, in at most
     /// `max_iter` iterations.
-    fn solve(&mut self, a: &Csr, b: &[f64], x: &mut [f64], tol: f64, max_iter: usize)
-    -> SolveStats;
+    fn solve(
+        &mut self,
+        a: Operator,
+        b: &[f64],
+        x: &mut [f64],
+        tol: f64,
+        max_iter: usize,
+    ) -> SolveStats;
 }
 
 /// ‖b‖, or `None` (with x set to zero, the exact solution) when b = 0.
@@ -87,8 +93,56 @@ fn nonzero_rhs(b: &[f64], x: &mut [f64]) -> Option<f64> {
     }
 }
 
+/// The matrix a solver multiplies by: a [`Csr`], read directly or, where the caller has one,
+/// through its exact narrow copy ([`NarrowValues`]: 8 instead of 12 bytes per entry, the same
+/// bits; the pressure system carries one, see [`crate::pressure::PressureSystem::narrow`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Operator<'a> {
+    a: &'a Csr,
+    narrow: Option<&'a NarrowValues>,
+}
+
+impl<'a> From<&'a Csr> for Operator<'a> {
+    fn from(a: &'a Csr) -> Self {
+        Operator { a, narrow: None }
+    }
+}
+
+impl<'a> Operator<'a> {
+    /// `a`, multiplied through `narrow`, which must be its exact narrow copy (checked in debug
+    /// builds).
+    pub fn with_narrow(a: &'a Csr, narrow: &'a NarrowValues) -> Self {
+        debug_assert!(narrow.is_copy_of(a));
+        Operator {
+            a,
+            narrow: Some(narrow),
+        }
+    }
+
+    /// The matrix.
+    pub fn matrix(&self) -> &'a Csr {
+        self.a
+    }
+
+    /// y = A x.
+    fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        match self.narrow {
+            Some(n) => n.matvec(self.a, x, y),
+            None => self.a.matvec(x, y),
+        }
+    }
+
+    /// y = A x; returns x·y.
+    fn matvec_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
+        match self.narrow {
+            Some(n) => n.matvec_dot(self.a, x, y),
+            None => self.a.matvec_dot(x, y),
+        }
+    }
+}
+
 /// r ← b − A x; returns ‖r‖.
-fn residual(a: &Csr, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
+fn residual(a: Operator, b: &[f64], x: &[f64], r: &mut [f64]) -> f64 {
     a.matvec(x, r);
     r.par_iter_mut().zip(b).for_each(|(ri, bi)| *ri = bi - *ri);
     norm(r)
@@ -167,7 +221,7 @@ impl PressureSolver for Cg {
 
     fn solve(
         &mut self,
-        a: &Csr,
+        op: Operator,
         b: &[f64],
         x: &mut [f64],
         tol: f64,
@@ -177,6 +231,7 @@ impl PressureSolver for Cg {
         let Some(bnorm) = nonzero_rhs(b, x) else {
             return SolveStats::EXACT;
         };
+        let a = op.matrix();
         let fresh = !matches!(&self.kept, Some((n, _)) if *n == a.nrows);
         let clock = Instant::now();
         let m = preconditioner(&mut self.kept, self.precond, a);
@@ -185,14 +240,14 @@ impl PressureSolver for Cg {
         for v in [&mut *r, &mut *z, &mut *q, &mut *p] {
             v.resize(n, 0.0);
         }
-        let mut rn = residual(a, b, x, r);
+        let mut rn = residual(op, b, x, r);
         let mut rz = m.apply_dot(r, z);
         p.copy_from_slice(z);
         let mut it = 0;
         // Each iteration: q = A p (with p·q), r ← r − α q, z = M⁻¹ r (with r·z), and then
         // x ← x + α p and p ← z + β p in one pass; on convergence x takes its last step alone.
         while rn / bnorm > tol && it < max_iter {
-            let pq = a.matvec_dot(p, q);
+            let pq = op.matvec_dot(p, q);
             if pq <= 0.0 || !pq.is_finite() {
                 break;
             }
@@ -209,7 +264,7 @@ impl PressureSolver for Cg {
             update_solution_and_direction(alpha, beta, z, x, p);
         }
         // Report the true residual, not the recurrence's.
-        let res = residual(a, b, x, r) / bnorm;
+        let res = residual(op, b, x, r) / bnorm;
         if fresh {
             self.fresh_iterations = it;
         } else if it as f64 > STALE_RATIO * self.fresh_iterations as f64 + STALE_SLACK as f64 {
@@ -263,7 +318,7 @@ impl PressureSolver for BiCgStab {
 
     fn solve(
         &mut self,
-        a: &Csr,
+        op: Operator,
         b: &[f64],
         x: &mut [f64],
         tol: f64,
@@ -273,11 +328,12 @@ impl PressureSolver for BiCgStab {
         let Some(bnorm) = nonzero_rhs(b, x) else {
             return SolveStats::EXACT;
         };
+        let a = op.matrix();
         let clock = Instant::now();
         let m = preconditioner(&mut self.kept, self.precond, a);
         let precond_seconds = clock.elapsed().as_secs_f64();
         let mut r = vec![0.0; n];
-        let mut rn = residual(a, b, x, &mut r);
+        let mut rn = residual(op, b, x, &mut r);
         let r0 = r.clone();
         let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
         let mut v = vec![0.0; n];
@@ -299,7 +355,7 @@ impl PressureSolver for BiCgStab {
                 .zip(&v)
                 .for_each(|((pi, ri), vi)| *pi = ri + beta * (*pi - omega * vi));
             m.apply(&p, &mut y);
-            a.matvec(&y, &mut v);
+            op.matvec(&y, &mut v);
             alpha = rho / dot(&r0, &v);
             s.par_iter_mut()
                 .zip(&r)
@@ -311,7 +367,7 @@ impl PressureSolver for BiCgStab {
                 break;
             }
             m.apply(&s, &mut zs);
-            a.matvec(&zs, &mut t);
+            op.matvec(&zs, &mut t);
             omega = dot(&t, &s) / dot(&t, &t);
             axpy(alpha, &y, x);
             axpy(omega, &zs, x);
@@ -324,7 +380,7 @@ impl PressureSolver for BiCgStab {
                 break;
             }
         }
-        let res = residual(a, b, x, &mut r) / bnorm;
+        let res = residual(op, b, x, &mut r) / bnorm;
         SolveStats {
             iterations: it,
             residual: res,
@@ -357,9 +413,9 @@ mod tests {
         ];
         for s in solvers.iter_mut() {
             let mut x = vec![0.0; a.nrows];
-            let st = s.solve(&a, &b, &mut x, 1e-10, 2000);
+            let st = s.solve((&a).into(), &b, &mut x, 1e-10, 2000);
             let mut r = vec![0.0; a.nrows];
-            let res = residual(&a, &b, &x, &mut r) / norm(&b);
+            let res = residual((&a).into(), &b, &x, &mut r) / norm(&b);
             assert!(st.converged && res <= 1e-9, "{st:?} {res}");
         }
     }
@@ -399,7 +455,7 @@ mod tests {
         let solve = |cg: &mut Cg, a: &Csr| {
             let mut x = vec![0.0; a.nrows];
             // The stale solve takes over a thousand iterations (1316 with the default AMG).
-            let s = cg.solve(a, &b, &mut x, 1e-10, 5000);
+            let s = cg.solve(a.into(), &b, &mut x, 1e-10, 5000);
             assert!(s.converged, "{s:?}");
             s.iterations
         };
@@ -429,8 +485,8 @@ mod tests {
             let a = poisson(m);
             let b: Vec<f64> = (0..a.nrows).map(|i| ((i * 31) % 7) as f64 - 3.0).collect();
             let (mut x1, mut x2) = (vec![0.0; a.nrows], vec![0.0; a.nrows]);
-            let s1 = kept.solve(&a, &b, &mut x1, 1e-10, 2000);
-            let s2 = Cg::new(PrecondKind::Jacobi).solve(&a, &b, &mut x2, 1e-10, 2000);
+            let s1 = kept.solve((&a).into(), &b, &mut x1, 1e-10, 2000);
+            let s2 = Cg::new(PrecondKind::Jacobi).solve((&a).into(), &b, &mut x2, 1e-10, 2000);
             assert_eq!(s1.iterations, s2.iterations);
             assert_eq!(x1, x2);
         }
