@@ -156,6 +156,11 @@ impl Csr {
     }
 }
 
+/// The size from which the pressure matrix is also written as [`NarrowValues`] for CG's
+/// products: between the sizes where the narrow product was measured slower (1.56 million
+/// entries) and faster (6 million).
+pub const NARROW_MIN_ENTRIES: usize = 3_000_000;
+
 /// The values of a [`Csr`] as its products read them when they fit: each row's first entry
 /// (the diagonal, in the pressure matrix) in `f64`, the others in `f32`, over the matrix's own
 /// row pointers and column indices. A product then streams 8 bytes per entry instead of 12,
@@ -165,6 +170,11 @@ impl Csr {
 /// ([`crate::pressure::assemble`] rounds the pressure matrix's weights to `f32` so that it
 /// does), and [`NarrowValues::row_dot`] sums the terms in the order of [`sparse_dot`], so the
 /// products have the bits of [`Csr::row_dot`].
+///
+/// Where the matrix stays in cache the narrow product is a little slower than the full one
+/// (its conversions cost more than the bytes they save): 0.51–0.52 against 0.47 ms at 121 698
+/// unknowns, 1.9–2.3 against 2.4–3.9 ms at 465 000 (2 threads). The pressure system is written
+/// with a narrow copy from [`NARROW_MIN_ENTRIES`] entries on.
 #[derive(Clone, Debug, Default)]
 pub struct NarrowValues {
     /// The first entry of each row (0 for an empty row).
@@ -224,6 +234,11 @@ impl NarrowValues {
     /// Sets row `i`'s first entry (after `a`'s changed).
     pub fn set_first(&mut self, i: usize, v: f64) {
         self.first[i] = v;
+    }
+
+    /// Whether no copy is held.
+    pub fn is_empty(&self) -> bool {
+        self.first.is_empty() && self.rest.is_empty()
     }
 
     /// Whether `self` is the exact narrow copy of `a` (what [`NarrowValues::assign`] would make

@@ -41,12 +41,13 @@ use rayon::prelude::*;
 pub const NOT_UNKNOWN: u32 = u32::MAX;
 
 /// The assembled PPE.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct PressureSystem {
     /// The matrix, one row per unknown.
     pub matrix: Csr,
     /// Its values as CG's products read them (diagonals in `f64`, the rest in `f32`: exact,
-    /// see [`single`]), written with them.
+    /// see [`single`]), written with them when the matrix has at least `narrow_from` entries,
+    /// else empty.
     pub narrow: NarrowValues,
     /// The right-hand side.
     pub rhs: Vec<Real>,
@@ -59,6 +60,23 @@ pub struct PressureSystem {
     /// Per row: strictly diagonally dominant (see [`anchored_rows`]), found while the row is
     /// written.
     anchored: Vec<bool>,
+    /// The number of entries from which `narrow` is written ([`csr::NARROW_MIN_ENTRIES`]).
+    pub narrow_from: usize,
+}
+
+impl Default for PressureSystem {
+    fn default() -> Self {
+        PressureSystem {
+            matrix: Csr::default(),
+            narrow: NarrowValues::default(),
+            rhs: Vec::new(),
+            unknown_of: Vec::new(),
+            particle_of: Vec::new(),
+            pinned: 0,
+            anchored: Vec::new(),
+            narrow_from: csr::NARROW_MIN_ENTRIES,
+        }
+    }
 }
 
 /// Assembles the PPE from the neighbour lists at r* into `sys`. `source[i]` is the right-hand
@@ -88,6 +106,7 @@ pub fn assemble(
         particle_of,
         pinned,
         anchored,
+        narrow_from,
     } = sys;
     unknown_of.resize(np, 0);
     particle_of.clear();
@@ -147,7 +166,13 @@ pub fn assemble(
     m.values.resize(nnz, 0.0);
     rhs.resize(n, 0.0);
     anchored.resize(n, false);
-    let (firsts, narrow_values) = narrow.storage(n, nnz);
+    // The narrow copy, for a matrix large enough to gain from it (else it is left empty).
+    let with_narrow = nnz >= *narrow_from;
+    let (firsts, narrow_values) = if with_narrow {
+        narrow.storage(n, nnz)
+    } else {
+        narrow.storage(0, 0)
+    };
     // Pass 2: fill each chunk of rows (matrix and right-hand side) in its own disjoint piece of
     // the arrays, in parallel. A row is the diagonal, then the unknown neighbours in list order,
     // written where they are met: no row buffer and no sort (sorting each row cost about 2 ms
@@ -166,8 +191,13 @@ pub fn assemble(
             let len = m.indptr[last] - m.indptr[first];
             let (a, ra) = std::mem::take(&mut cols).split_at_mut(len);
             let (b, rb) = std::mem::take(&mut vals).split_at_mut(len);
-            let (e, re) = std::mem::take(&mut nvals).split_at_mut(len);
-            let (f, rf) = std::mem::take(&mut firsts).split_at_mut(last - first);
+            let (e, re) =
+                std::mem::take(&mut nvals).split_at_mut(if with_narrow { len } else { 0 });
+            let (f, rf) = std::mem::take(&mut firsts).split_at_mut(if with_narrow {
+                last - first
+            } else {
+                0
+            });
             let (c, rc) = std::mem::take(&mut rhs_rest).split_at_mut(last - first);
             let (d, rd) = std::mem::take(&mut anchored_rest).split_at_mut(last - first);
             pieces.push((first..last, (a, b), (e, f), (c, d)));
@@ -187,7 +217,9 @@ pub fn assemble(
                 if !free(i) {
                     cols[at] = row as u32;
                     vals[at] = r.n0_lap;
-                    firsts[row - first] = r.n0_lap;
+                    if with_narrow {
+                        firsts[row - first] = r.n0_lap;
+                    }
                     rhs[row - first] = 0.0;
                     anchored[row - first] = is_anchored(r.n0_lap, 0.0);
                     continue;
@@ -215,7 +247,9 @@ pub fn assemble(
                     if free(j) {
                         cols[at + len] = unknown_of[j];
                         vals[at + len] = -w;
-                        nvals[at + len] = -w as f32;
+                        if with_narrow {
+                            nvals[at + len] = -w as f32;
+                        }
                         // The off-diagonal magnitudes summed in storage order, as
                         // `anchored_rows` does.
                         off += w.abs();
@@ -225,18 +259,22 @@ pub fn assemble(
                 rhs[row - first] = scale * source[i] + dummies;
                 cols[at] = row as u32;
                 vals[at] = diag;
-                firsts[row - first] = diag;
+                if with_narrow {
+                    firsts[row - first] = diag;
+                }
                 anchored[row - first] = is_anchored(diag, off);
             }
         });
     debug_assert!(*anchored == anchored_rows(m));
     let pinned_rows = pin_floating_groups(m, anchored);
     // A pinned row's diagonal, its first entry, changed: the narrow copy follows.
-    for &i in &pinned_rows {
-        narrow.set_first(i, m.values[m.indptr[i]]);
+    if with_narrow {
+        for &i in &pinned_rows {
+            narrow.set_first(i, m.values[m.indptr[i]]);
+        }
     }
     *pinned = pinned_rows.len();
-    debug_assert!(narrow.is_copy_of(m));
+    debug_assert!(!with_narrow || narrow.is_copy_of(m));
 }
 
 /// A pair's weight W_ij as the PPE uses it: the Laplacian kernel's weight rounded to the
@@ -554,7 +592,11 @@ mod tests {
         use crate::particles::Particles;
         let (l0, head) = (0.01, Vector::new(0.0, -9800.0));
         let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
-        let mut kept = PressureSystem::default();
+        // The narrow copy written at any size here.
+        let mut kept = PressureSystem {
+            narrow_from: 0,
+            ..PressureSystem::default()
+        };
         for (w, h) in [(0.3, 0.2), (0.12, 0.08), (0.3, 0.2)] {
             let mut p = Particles::default();
             boundary::add_block(&mut p, l0, [0.0, w], [0.0, h], |_| false);
@@ -567,7 +609,10 @@ mod tests {
             assemble(
                 args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7, &mut kept,
             );
-            let mut fresh = PressureSystem::default();
+            let mut fresh = PressureSystem {
+                narrow_from: usize::MAX,
+                ..PressureSystem::default()
+            };
             assemble(
                 args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7, &mut fresh,
             );
@@ -584,6 +629,7 @@ mod tests {
             assert_eq!(kept.pinned, 0);
             assert_eq!(kept.anchored, anchored_rows(&kept.matrix));
             assert!(kept.narrow.is_copy_of(&kept.matrix));
+            assert!(fresh.narrow.is_empty());
             assert!(kept.anchored.iter().any(|&a| a) && kept.anchored.iter().any(|&a| !a));
         }
     }

@@ -109,13 +109,13 @@ impl<'a> From<&'a Csr> for Operator<'a> {
 }
 
 impl<'a> Operator<'a> {
-    /// `a`, multiplied through `narrow`, which must be its exact narrow copy (checked in debug
-    /// builds).
+    /// `a`, multiplied through `narrow`, which must be empty or its exact narrow copy (checked
+    /// in debug builds); an empty one is not used.
     pub fn with_narrow(a: &'a Csr, narrow: &'a NarrowValues) -> Self {
-        debug_assert!(narrow.is_copy_of(a));
+        debug_assert!(narrow.is_empty() || narrow.is_copy_of(a));
         Operator {
             a,
-            narrow: Some(narrow),
+            narrow: (!narrow.is_empty()).then_some(narrow),
         }
     }
 
