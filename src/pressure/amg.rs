@@ -367,6 +367,79 @@ struct Transfer {
     r: Csr32,
 }
 
+/// The finest rows that a kept hierarchy takes out of the coarse correction: those whose row
+/// of the matrix it was last refreshed for holds the diagonal only (in the pressure system,
+/// the Dirichlet rows, n⁰ P_i = 0, of free-surface particles).
+///
+/// A hierarchy built on a matrix leaves such rows out of every aggregate, so their rows of `P`
+/// are zero and the coarse correction never touches them. A kept hierarchy meets new ones
+/// every step (particles that reached the free surface since it was built), whose rows of `P`
+/// still interpolate: the coarse correction then writes into a row that should stay at zero,
+/// and CG spends iterations undoing it. The refresh zeroes those rows of `P` and the matching
+/// entries of `R = Pᵀ` (the preconditioner stays symmetric positive definite), and restores
+/// them from the built values once a row is coupled again. In the full `wedge-tilt0` run the
+/// solves after entry went from 32.2 to 30.8 iterations on average with it; a hierarchy fresh
+/// from its build is not changed (BENCHMARKS.md).
+struct Decoupled {
+    /// Per finest row: decoupled in the matrix of the last refresh (or of the build).
+    rows: Vec<bool>,
+    /// The values of `P` as built.
+    p_built: Vec<f32>,
+    /// For each entry of `P`, the position of the same entry in `R`.
+    r_pos: Vec<u32>,
+}
+
+impl Decoupled {
+    /// The finest level's bookkeeping for `tr`, built on the matrix `a`, whose decoupled rows
+    /// it takes out.
+    fn new(a: &Csr, tr: &mut Transfer) -> Decoupled {
+        let p = &tr.p;
+        let mut r_pos = vec![0u32; p.indices.len()];
+        for jc in 0..tr.r.nrows {
+            for q in tr.r.indptr[jc] as usize..tr.r.indptr[jc + 1] as usize {
+                let i = tr.r.indices[q] as usize;
+                let (lo, hi) = (p.indptr[i] as usize, p.indptr[i + 1] as usize);
+                let k = lo
+                    + p.indices[lo..hi]
+                        .iter()
+                        .position(|&c| c as usize == jc)
+                        .expect("R is the transpose of P");
+                r_pos[k] = q as u32;
+            }
+        }
+        let mut d = Decoupled {
+            rows: vec![false; p.nrows],
+            p_built: p.values.clone(),
+            r_pos,
+        };
+        // Rows with the diagonal only are left out of the aggregates, so this normally
+        // changes nothing in a hierarchy just built.
+        d.update(a, tr);
+        d
+    }
+
+    /// Takes the rows decoupled in `a` out of `tr` and puts back those coupled again.
+    fn update(&mut self, a: &Csr, tr: &mut Transfer) {
+        let now = decoupled_rows(a);
+        for (i, (&was, &is)) in self.rows.iter().zip(&now).enumerate() {
+            if was == is {
+                continue;
+            }
+            for k in tr.p.indptr[i] as usize..tr.p.indptr[i + 1] as usize {
+                let v = if is { 0.0 } else { self.p_built[k] };
+                tr.p.values[k] = v;
+                tr.r.values[self.r_pos[k] as usize] = v;
+            }
+        }
+        self.rows = now;
+    }
+}
+
+/// The rows of `a` that hold one entry or none.
+fn decoupled_rows(a: &Csr) -> Vec<bool> {
+    a.indptr.windows(2).map(|w| w[1] - w[0] <= 1).collect()
+}
+
 /// What [`coarsen`] produces for one level.
 struct LevelSetup {
     inv_diag: Vec<f64>,
@@ -408,6 +481,8 @@ pub struct Amg {
     postsmooth: usize,
     additive_levels: usize,
     additive_weight: f64,
+    /// The finest level's decoupled rows (when it has a coarser level).
+    decoupled: Option<Decoupled>,
     work: Mutex<Vec<Work>>,
 }
 
@@ -495,8 +570,12 @@ impl Amg {
             postsmooth: opts.postsmooth,
             additive_levels: opts.additive_levels,
             additive_weight: opts.additive_weight,
+            decoupled: None,
             work: Mutex::new(Vec::new()),
         };
+        if let Some(tr) = amg.levels[0].transfer.as_mut() {
+            amg.decoupled = Some(Decoupled::new(a, tr));
+        }
         amg.work = Mutex::new(amg.alloc_work());
         amg
     }
@@ -688,7 +767,8 @@ impl Amg {
 
 impl Preconditioner for Amg {
     /// The finest level takes the new matrix (when it stores one), its diagonal and its
-    /// spectral bound; the transfers and the coarse levels are kept.
+    /// spectral bound, and its transfer leaves out the rows decoupled in the new matrix
+    /// ([`Decoupled`]); the coarse levels are kept.
     fn refresh(&mut self, a: &Csr) {
         assert_eq!(
             a.nrows, self.levels[0].a.nrows,
@@ -701,6 +781,9 @@ impl Preconditioner for Amg {
         fine.rho = inverse_diagonal_and_gershgorin(a, &mut fine.inv_diag);
         if !additive {
             fine.a.assign(a);
+        }
+        if let (Some(d), Some(tr)) = (self.decoupled.as_mut(), fine.transfer.as_mut()) {
+            d.update(a, tr);
         }
     }
 
@@ -1786,6 +1869,54 @@ mod tests {
         // A matrix small enough to be its own coarsest level keeps its copy (the exact solve).
         let small = lattice(5);
         assert_eq!(Amg::new(&small, &opts(2)).levels[0].a.nnz(), small.nnz());
+    }
+
+    #[test]
+    fn rows_decoupled_since_the_build_leave_the_coarse_correction() {
+        let a = particles(60, 0.3);
+        let opts = AmgOptions {
+            coarse_size: 50,
+            ..AmgOptions::default()
+        };
+        let mut amg = Amg::new(&a, &opts);
+        let built = |amg: &Amg| {
+            let tr = amg.levels[0].transfer.as_ref().unwrap();
+            (tr.p.values.clone(), tr.r.values.clone())
+        };
+        let (p0, r0) = built(&amg);
+        // Every 7th row made a Dirichlet row: its diagonal only, and no column elsewhere.
+        let out = |i: usize| i % 7 == 3;
+        let mut t = Vec::new();
+        for i in 0..a.nrows {
+            let (c, v) = a.row(i);
+            for (&j, &x) in c.iter().zip(v) {
+                let j = j as usize;
+                if j == i || (!out(i) && !out(j)) {
+                    t.push((i, j, x));
+                }
+            }
+        }
+        let b = Csr::from_triplets(a.nrows, a.ncols, &t);
+        amg.refresh(&b);
+        {
+            let tr = amg.levels[0].transfer.as_ref().unwrap();
+            let p = tr.p.to_csr();
+            for i in 0..a.nrows {
+                let (_, v) = p.row(i);
+                let (lo, hi) = (p.indptr[i], p.indptr[i + 1]);
+                if out(i) {
+                    assert!(v.iter().all(|&x| x == 0.0), "row {i}");
+                } else {
+                    assert!((lo..hi).all(|k| tr.p.values[k] == p0[k]), "row {i}");
+                }
+            }
+            assert!(p.nnz() > 0 && (0..a.nrows).any(|i| out(i) && p0[p.indptr[i]] != 0.0));
+            // R is still Pᵀ.
+            assert_eq!(dense(&tr.r.to_csr()), dense(&p.transpose()));
+        }
+        // Coupled again: the transfer is the built one, bit for bit.
+        amg.refresh(&a);
+        assert_eq!(built(&amg), (p0, r0));
     }
 
     #[test]
