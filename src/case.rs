@@ -839,7 +839,8 @@ impl Case {
                     return Err("body.motion = \"prescribed\" needs exactly one of body.velocity and body.velocity_table".into());
                 }
                 for w in b.velocity_table.windows(2) {
-                    if !(w[1][0] > w[0][0]) {
+                    // Also refuses times that are not numbers (NaN compares as unordered).
+                    if w[1][0].partial_cmp(&w[0][0]) != Some(std::cmp::Ordering::Greater) {
                         return Err("body.velocity_table: times must increase".into());
                     }
                 }

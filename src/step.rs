@@ -294,9 +294,7 @@ impl Stepper {
 
         // 4. Number density, asymmetry, divergence at r* (formed above), free surface.
         p.n = n;
-        p.surface = self
-            .detector
-            .detect(&r, &p.kind, &p.body, nb, &p.pos, &p.n, &f);
+        p.surface = self.detector.detect(&r, p, nb, &f);
         let kind = &p.kind;
         let dirichlet: Vec<bool> = (0..p.len())
             .into_par_iter()

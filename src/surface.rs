@@ -36,7 +36,7 @@
 use crate::kernel::Reference;
 use crate::math::{Real, Vector};
 use crate::neighbors::Neighbors;
-use crate::particles::{Kind, NO_BODY};
+use crate::particles::{Kind, NO_BODY, Particles};
 use rayon::prelude::*;
 
 /// Settings of the free-surface detection.
@@ -52,18 +52,11 @@ pub struct SurfaceDetector {
 }
 
 impl SurfaceDetector {
-    /// Flags the free-surface particles from number densities `n` and asymmetry vectors `f`;
-    /// `body` and the neighbour lists `nb` serve the body-contact rule.
-    pub fn detect(
-        &self,
-        r: &Reference,
-        kind: &[Kind],
-        body: &[u32],
-        nb: &Neighbors,
-        pos: &[Vector],
-        n: &[Real],
-        f: &[Vector],
-    ) -> Vec<bool> {
+    /// Flags the free-surface particles of `p` from their number densities `p.n` and asymmetry
+    /// vectors `f`; their bodies and the neighbour lists `nb` (built at `p.pos`) serve the
+    /// body-contact rule.
+    pub fn detect(&self, r: &Reference, p: &Particles, nb: &Neighbors, f: &[Vector]) -> Vec<bool> {
+        let (kind, body, pos, n) = (&p.kind, &p.body, &p.pos, &p.n);
         let alpha = self.alpha * r.f0;
         let nmin = self.density_threshold * r.n0;
         (0..kind.len())
