@@ -11,6 +11,7 @@ use crate::case::Case;
 use crate::math::Real;
 use crate::simulation::Simulation;
 use crate::step::Stepper;
+use std::path::Path;
 use std::time::Instant;
 
 /// The benchmark's default case: the dam break scaled to a column 1.2 m wide and 2.4 m high at
@@ -59,7 +60,7 @@ pub fn bench_case(name: Option<&str>) -> Result<Case, String> {
 }
 
 /// Results of one benchmark run.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct BenchReport {
     /// Case name.
     pub case: String,
@@ -94,7 +95,7 @@ pub struct BenchReport {
 /// The pressure of the last timed step against the same step solved to
 /// [`REFERENCE_TOLERANCE`] (both after the step's handling of negative pressures, i.e. the
 /// pressure the correction uses).
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Accuracy {
     /// max_i |P_i − P_i^ref| (Pa).
     pub max_abs_pa: f64,
@@ -260,4 +261,201 @@ impl std::fmt::Display for BenchReport {
         }
         Ok(())
     }
+}
+
+/// One configuration of a sweep: the particle spacing (`None`: the case's) and the number of
+/// threads (`None`: all cores).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SweepPoint {
+    /// Particle spacing l0 (m).
+    pub l0: Option<f64>,
+    /// Worker threads.
+    pub threads: Option<usize>,
+}
+
+/// A configuration of a sweep and its runs, one per round.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SweepRow {
+    /// The configuration.
+    pub point: SweepPoint,
+    /// Its runs, in round order.
+    pub runs: Vec<BenchReport>,
+}
+
+impl SweepRow {
+    /// The median over the rounds of each run's median step (ms): the figure the growth
+    /// exponents and the thread ratios are formed from, the least disturbed by a spell in
+    /// which the machine is slow.
+    pub fn median_step_ms(&self) -> f64 {
+        median(self.runs.iter().map(|r| r.median_step_ms).collect())
+    }
+
+    /// The median over the rounds of the mean step (ms).
+    pub fn mean_step_ms(&self) -> f64 {
+        median(self.runs.iter().map(|r| r.ms_per_step.total).collect())
+    }
+}
+
+/// The median of `v` (the mean of the middle two for an even count; 0 when empty).
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// Runs every configuration of `points` once per round, `rounds` times, the configurations
+/// interleaved within each round (so that a slow spell of the machine touches all of them
+/// alike), each in its own process (`exe bench … --json`: its own thread pool and its own peak
+/// memory). `args` are the arguments common to all runs (case, warm-up and timed steps).
+pub fn sweep(
+    exe: &Path,
+    args: &[String],
+    points: &[SweepPoint],
+    rounds: usize,
+) -> Result<Vec<SweepRow>, String> {
+    let mut rows: Vec<SweepRow> = points
+        .iter()
+        .map(|&point| SweepRow {
+            point,
+            runs: Vec::new(),
+        })
+        .collect();
+    for round in 0..rounds {
+        for row in rows.iter_mut() {
+            let mut cmd = std::process::Command::new(exe);
+            cmd.arg("bench").args(args).arg("--json");
+            if let Some(l0) = row.point.l0 {
+                cmd.arg("--l0").arg(l0.to_string());
+            }
+            if let Some(t) = row.point.threads {
+                cmd.arg("--threads").arg(t.to_string());
+            }
+            let what = describe(&row.point);
+            eprintln!("mps: round {} of {rounds}: {what}", round + 1);
+            let out = cmd
+                .output()
+                .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
+            if !out.status.success() {
+                let err = String::from_utf8_lossy(&out.stderr);
+                return Err(format!(
+                    "the benchmark at {what} failed: {}",
+                    err.trim()
+                        .lines()
+                        .last()
+                        .map_or("no message", |l| l.trim_start_matches("error: "))
+                ));
+            }
+            let report: BenchReport = serde_json::from_slice(&out.stdout)
+                .map_err(|e| format!("the benchmark at {what} printed no report: {e}"))?;
+            row.runs.push(report);
+        }
+    }
+    Ok(rows)
+}
+
+/// "l0 = 0.005 m, 2 threads" (or the case's spacing, all cores).
+fn describe(p: &SweepPoint) -> String {
+    let l0 =
+        p.l0.map_or("the case's l0".to_string(), |l| format!("l0 = {l} m"));
+    let t = match p.threads {
+        None => "all cores".to_string(),
+        Some(1) => "1 thread".to_string(),
+        Some(t) => format!("{t} threads"),
+    };
+    format!("{l0}, {t}")
+}
+
+/// The sweep's table, then the growth of the step's cost with N between consecutive spacings
+/// (for each thread count) and the speed-up over the first thread count (for each spacing).
+pub fn sweep_table(rows: &[SweepRow]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| l0 (m) | particles | threads | median step (ms), per round | median step (ms) | mean step (ms) | PPE it/step | peak memory (MB) |"
+    );
+    let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- |");
+    for r in rows {
+        let Some(first) = r.runs.first() else {
+            continue;
+        };
+        let per_round: Vec<String> = r
+            .runs
+            .iter()
+            .map(|x| format!("{:.1}", x.median_step_ms))
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.0} |",
+            r.point.l0.map_or("case".into(), |l| l.to_string()),
+            first.particles,
+            first.threads,
+            per_round.join(" / "),
+            r.median_step_ms(),
+            r.mean_step_ms(),
+            median(r.runs.iter().map(|x| x.ppe_iterations).collect()),
+            r.runs.iter().map(|x| x.peak_memory_mb).fold(0.0, f64::max),
+        );
+    }
+    let threads: Vec<Option<usize>> = dedup(rows.iter().map(|r| r.point.threads));
+    let spacings: Vec<Option<f64>> = dedup(rows.iter().map(|r| r.point.l0));
+    let find = |l0: Option<f64>, t: Option<usize>| {
+        rows.iter()
+            .find(|r| r.point.l0 == l0 && r.point.threads == t && !r.runs.is_empty())
+    };
+    for &t in &threads {
+        for w in spacings.windows(2) {
+            if let (Some(a), Some(b)) = (find(w[0], t), find(w[1], t)) {
+                let (na, nb) = (a.runs[0].particles as f64, b.runs[0].particles as f64);
+                if na > 0.0 && nb != na && a.median_step_ms() > 0.0 {
+                    let e = (b.median_step_ms() / a.median_step_ms()).ln() / (nb / na).ln();
+                    let _ = writeln!(
+                        s,
+                        "growth {} -> {} particles ({}): median step x{:.2} for N x{:.2}, N^{:.2}",
+                        a.runs[0].particles,
+                        b.runs[0].particles,
+                        describe(&b.point),
+                        b.median_step_ms() / a.median_step_ms(),
+                        nb / na,
+                        e
+                    );
+                }
+            }
+        }
+    }
+    if let Some((&t0, rest)) = threads.split_first() {
+        for &l0 in &spacings {
+            for &t in rest {
+                if let (Some(a), Some(b)) = (find(l0, t0), find(l0, t))
+                    && b.median_step_ms() > 0.0
+                {
+                    let _ = writeln!(
+                        s,
+                        "threads at {}: {} against {}: x{:.2} (median step {:.1} -> {:.1} ms)",
+                        l0.map_or("the case's l0".to_string(), |l| format!("l0 = {l} m")),
+                        b.runs[0].threads,
+                        a.runs[0].threads,
+                        a.median_step_ms() / b.median_step_ms(),
+                        a.median_step_ms(),
+                        b.median_step_ms()
+                    );
+                }
+            }
+        }
+    }
+    s
+}
+
+/// The distinct values of `it`, in first-seen order.
+fn dedup<T: PartialEq>(it: impl Iterator<Item = T>) -> Vec<T> {
+    let mut out = Vec::new();
+    for x in it {
+        if !out.contains(&x) {
+            out.push(x);
+        }
+    }
+    out
 }

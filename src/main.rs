@@ -109,11 +109,17 @@ enum Command {
         /// Timed steps.
         #[arg(long, default_value_t = 20)]
         steps: usize,
-        /// Particle spacing l0 (m), overriding the case.
-        #[arg(long)]
-        l0: Option<f64>,
-        #[command(flatten)]
-        threads: Threads,
+        /// Particle spacing l0 (m), overriding the case; a comma-separated list makes a sweep.
+        #[arg(long, value_delimiter = ',')]
+        l0: Vec<f64>,
+        /// Worker threads (default: all cores); a comma-separated list makes a sweep.
+        #[arg(long, value_delimiter = ',')]
+        threads: Vec<usize>,
+        /// Rounds of a sweep: every configuration once per round, interleaved, each in its
+        /// own process; the table gives per-round and median figures, the growth with N and
+        /// the speed-up over the first thread count.
+        #[arg(long, default_value_t = 1)]
+        rounds: usize,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
@@ -292,8 +298,60 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
             steps,
             l0,
             threads,
+            rounds,
             json,
         } => {
+            if let Some(x) = l0.iter().find(|x| !positive(**x)) {
+                return Err(bad(format!("--l0 must be positive, got {x}")));
+            }
+            if threads.contains(&0) {
+                return Err(bad("--threads must be at least 1".into()));
+            }
+            if rounds == 0 {
+                return Err(bad("--rounds must be at least 1".into()));
+            }
+            if l0.len() > 1 || threads.len() > 1 || rounds > 1 {
+                // A sweep: the case is checked here, then each run is a child process.
+                mps::bench::bench_case(case.as_deref()).map_err(bad)?;
+                let mut args: Vec<String> = case.into_iter().collect();
+                if let Some(w) = warmup {
+                    args.extend(["--warmup".into(), w.to_string()]);
+                }
+                args.extend(["--steps".into(), steps.to_string()]);
+                let spacings: Vec<Option<f64>> = if l0.is_empty() {
+                    vec![None]
+                } else {
+                    l0.iter().map(|&x| Some(x)).collect()
+                };
+                let counts: Vec<Option<usize>> = if threads.is_empty() {
+                    vec![None]
+                } else {
+                    threads.iter().map(|&t| Some(t)).collect()
+                };
+                let points: Vec<mps::bench::SweepPoint> = counts
+                    .iter()
+                    .flat_map(|&t| {
+                        spacings
+                            .iter()
+                            .map(move |&l| mps::bench::SweepPoint { l0: l, threads: t })
+                    })
+                    .collect();
+                let exe = std::env::current_exe()
+                    .map_err(|e| (3, format!("cannot find the mps executable: {e}")))?;
+                let rows = mps::bench::sweep(&exe, &args, &points, rounds).map_err(|e| (3, e))?;
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&rows).unwrap());
+                } else {
+                    print!("{}", mps::bench::sweep_table(&rows));
+                }
+                return Ok(());
+            }
+            Threads {
+                threads: threads.first().copied(),
+            }
+            .start()
+            .map_err(bad)?;
+            let l0 = l0.first().copied();
             let mut c = mps::bench::bench_case(case.as_deref()).map_err(bad)?;
             let warmup = warmup.unwrap_or(if c.body.is_some() {
                 mps::bench::BODY_WARMUP
@@ -306,7 +364,6 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                 end_time: None,
             })
             .map_err(bad)?;
-            threads.start().map_err(bad)?;
             let r = mps::bench::run(c, warmup, steps).map_err(|e| (3, e))?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r).unwrap());

@@ -180,7 +180,7 @@ pub struct Counts {
 }
 
 /// Per-phase milliseconds per step.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct PhaseMs {
     /// Neighbour search, with the number density, asymmetry and divergence summed in it.
     pub neighbors: f64,

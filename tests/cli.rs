@@ -410,3 +410,67 @@ fn repeated_pressure_failures_stop_the_run() {
     assert_eq!(rows, 1 + 2, "rows of the completed steps are kept");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_benchmark_sweep_runs_every_configuration_and_refuses_bad_lists() {
+    for (args, key) in [
+        (&["--l0", "0.02,-0.01"][..], "--l0"),
+        (&["--threads", "1,0"][..], "--threads"),
+        (&["--rounds", "0", "--l0", "0.02,0.04"][..], "--rounds"),
+    ] {
+        let out = mps().arg("bench").args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains(key), "{err}");
+    }
+    // Two spacings, two thread counts, two rounds of a short dam break: eight runs, one row
+    // per configuration with both rounds, one growth line per thread count and one thread
+    // ratio per spacing.
+    let out = mps()
+        .args(["bench", "dambreak", "--l0", "0.04,0.02", "--threads", "1,2"])
+        .args(["--rounds", "2", "--warmup", "1", "--steps", "2"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| 0.0")).collect();
+    assert_eq!(rows.len(), 4, "{table}");
+    for r in &rows {
+        // Both rounds' medians, then their median.
+        let cells: Vec<&str> = r.split('|').map(str::trim).collect();
+        assert_eq!(cells[4].split(" / ").count(), 2, "{r}");
+    }
+    let particles = |r: &str| {
+        r.split('|')
+            .nth(2)
+            .unwrap()
+            .trim()
+            .parse::<usize>()
+            .unwrap()
+    };
+    assert!(particles(rows[1]) > particles(rows[0]), "{table}");
+    assert_eq!(
+        table.lines().filter(|l| l.starts_with("growth ")).count(),
+        2
+    );
+    assert_eq!(
+        table
+            .lines()
+            .filter(|l| l.starts_with("threads at "))
+            .count(),
+        2
+    );
+    // A failing run stops the sweep with its message and status 3.
+    let out = mps()
+        .args(["bench", "dambreak", "--l0", "0.04,1000", "--steps", "1"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("l0 = 1000 m"), "{err}");
+}
