@@ -420,6 +420,59 @@ mod tests {
         }
     }
 
+    #[test]
+    fn solves_through_a_narrow_copy_give_the_bits_of_solves_through_the_matrix() {
+        // Off-diagonals −1 and −0.375, f32 numbers; the diagonals made f64-only.
+        let mut a = anisotropic(40, 0.375);
+        for i in 0..a.nrows {
+            let k = a.indptr[i] + a.row(i).0.iter().position(|&j| j as usize == i).unwrap();
+            a.values[k] += 1e-9 * (i % 7) as f64;
+        }
+        // Diagonal first in each row, as the pressure system stores it.
+        let mut d = Csr::with_capacity(a.nrows, a.ncols, a.nnz());
+        for i in 0..a.nrows {
+            let (c, v) = a.row(i);
+            let k = c.iter().position(|&j| j as usize == i).unwrap();
+            d.indices.push(c[k]);
+            d.values.push(v[k]);
+            for q in (0..c.len()).filter(|&q| q != k) {
+                d.indices.push(c[q]);
+                d.values.push(v[q]);
+            }
+            d.indptr.push(d.indices.len());
+        }
+        let mut narrow = NarrowValues::default();
+        assert!(narrow.assign(&d));
+        let b: Vec<f64> = (0..d.nrows).map(|i| ((i * 31) % 17) as f64 - 8.0).collect();
+        for kind in [PrecondKind::Jacobi, PrecondKind::Amg] {
+            let solve = |op: Operator| {
+                let mut x = vec![0.0; d.nrows];
+                let st = Cg::new(kind).solve(op, &b, &mut x, 1e-10, 2000);
+                let mut y = vec![0.0; d.nrows];
+                BiCgStab::new(kind).solve(op, &b, &mut y, 1e-10, 2000);
+                (st.iterations, st.residual.to_bits(), x, y)
+            };
+            let (wide, thin) = (
+                solve((&d).into()),
+                solve(Operator::with_narrow(&d, &narrow)),
+            );
+            assert_eq!(wide.0, thin.0);
+            assert_eq!(wide.1, thin.1);
+            assert!(
+                wide.2
+                    .iter()
+                    .zip(&thin.2)
+                    .all(|(p, q)| p.to_bits() == q.to_bits())
+            );
+            assert!(
+                wide.3
+                    .iter()
+                    .zip(&thin.3)
+                    .all(|(p, q)| p.to_bits() == q.to_bits())
+            );
+        }
+    }
+
     /// The 5-point matrix with the horizontal couplings scaled by `ax` (anisotropy), Dirichlet
     /// boundary.
     fn anisotropic(m: usize, ax: f64) -> Csr {
