@@ -86,8 +86,10 @@
 //! **Reuse.** A hierarchy built for one step's matrix is reused for the next steps' matrices
 //! (see `solver`). [`Preconditioner::refresh`] then gives the finest level the current matrix
 //! (a multiplicative finest level; an additive one stores none), its diagonal and its
-//! Gershgorin bound, and keeps the transfers and the coarse operators (the Galerkin products
-//! of the matrix it was built for). With an additive finest level the preconditioner stays
+//! Gershgorin bound, and keeps the coarse operators (the Galerkin products of the matrix it was
+//! built for) and the transfers, but for the finest rows decoupled since the build (particles
+//! that reached the free surface), which it takes out of the finest transfer (`Decoupled`).
+//! With an additive finest level the preconditioner stays
 //! SPD for the same reason as when it is new. The V-cycle stays symmetric
 //! positive definite: with a convergent smoother for the current matrix and any SPD coarse
 //! operator, `M⁻¹ = S̄ + (I − SᵀA) P A_c⁻¹ Pᵀ (I − A S)`, `S̄` the symmetrised smoother, is a sum
@@ -768,7 +770,7 @@ impl Amg {
 impl Preconditioner for Amg {
     /// The finest level takes the new matrix (when it stores one), its diagonal and its
     /// spectral bound, and its transfer leaves out the rows decoupled in the new matrix
-    /// ([`Decoupled`]); the coarse levels are kept.
+    /// (`Decoupled`); the coarse levels are kept.
     fn refresh(&mut self, a: &Csr) {
         assert_eq!(
             a.nrows, self.levels[0].a.nrows,

@@ -46,7 +46,7 @@ pub struct PressureSystem {
     /// The matrix, one row per unknown.
     pub matrix: Csr,
     /// Its values as CG's products read them (diagonals in `f64`, the rest in `f32`: exact,
-    /// see [`single`]), written with them when the matrix has at least `narrow_from` entries,
+    /// see `single`), written with them when the matrix has at least `narrow_from` entries,
     /// else empty.
     pub narrow: NarrowValues,
     /// The right-hand side.
