@@ -395,20 +395,23 @@ impl Decoupled {
     /// The finest level's bookkeeping for `tr`, built on the matrix `a`, whose decoupled rows
     /// it takes out.
     fn new(a: &Csr, tr: &mut Transfer) -> Decoupled {
-        let p = &tr.p;
-        let mut r_pos = vec![0u32; p.indices.len()];
-        for jc in 0..tr.r.nrows {
-            for q in tr.r.indptr[jc] as usize..tr.r.indptr[jc + 1] as usize {
-                let i = tr.r.indices[q] as usize;
-                let (lo, hi) = (p.indptr[i] as usize, p.indptr[i + 1] as usize);
-                let k = lo
-                    + p.indices[lo..hi]
-                        .iter()
-                        .position(|&c| c as usize == jc)
+        let (p, r) = (&tr.p, &tr.r);
+        // Entry (i, J) of P is entry (J, i) of R, found by bisection in R's row J (its
+        // columns are sorted), for P's rows in parallel.
+        let r_pos: Vec<u32> = (0..p.nrows)
+            .into_par_iter()
+            .with_min_len(ROW_CHUNK)
+            .flat_map_iter(|i| {
+                (p.indptr[i] as usize..p.indptr[i + 1] as usize).map(move |k| {
+                    let jc = p.indices[k] as usize;
+                    let (lo, hi) = (r.indptr[jc] as usize, r.indptr[jc + 1] as usize);
+                    let q = r.indices[lo..hi]
+                        .binary_search(&(i as u32))
                         .expect("R is the transpose of P");
-                r_pos[k] = q as u32;
-            }
-        }
+                    (lo + q) as u32
+                })
+            })
+            .collect();
         let mut d = Decoupled {
             rows: vec![false; p.nrows],
             p_built: p.values.clone(),
