@@ -9,7 +9,8 @@
 //! Σ_j W_ij (P_i − P_j) = −(n⁰λ/(2D)) · source_i,
 //!
 //! whose matrix has A_ii = Σ_j W_ij over fluid and wall neighbours (Dirichlet ones included:
-//! their P_j = 0 moves nothing to the right-hand side) and A_ij = −W_ij for unknown neighbours j.
+//! their P_j = 0 moves nothing to the right-hand side) and A_ij = −W_ij for unknown neighbours j,
+//! with the weights W_ij rounded to single precision (see `single`: exact narrow products).
 //! Dummy neighbours take P_j := max(P_i + ρ g·(r_j − r_i), 0) (see `operators::dummy_pressure`),
 //! the branch chosen with the previous step's P_i: where the continuation is non-negative a dummy
 //! adds the known W_ij ρ g·(r_j − r_i) to the right-hand side, elsewhere it is a zero-pressure
