@@ -185,12 +185,7 @@ pub fn run(case: Case, warmup: usize, steps: usize) -> Result<BenchReport, Strin
     let after = sim.stepper.timings;
     let n = steps.max(1) as f64;
     let ms = |a: f64, b: f64| 1e3 * (a - b) / n;
-    step_ms.sort_by(|a, b| a.total_cmp(b));
-    let median = if step_ms.is_empty() {
-        0.0
-    } else {
-        step_ms[step_ms.len() / 2]
-    };
+    let median = median(step_ms);
     let c = sim.counts();
     let peak = peak_memory_mb();
     let accuracy = match snapshot {
@@ -296,14 +291,11 @@ impl SweepRow {
     }
 }
 
-/// The median of `v` (the mean of the middle two for an even count; 0 when empty).
+/// The median of `v` as [`run`] takes it over its steps: the middle value, the upper of the
+/// middle two for an even count (0 when empty).
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
-    match v.len() {
-        0 => 0.0,
-        n if n % 2 == 1 => v[n / 2],
-        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
-    }
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
 }
 
 /// Runs every configuration of `points` once per round, `rounds` times, the configurations
@@ -341,7 +333,8 @@ pub fn sweep(
             if !out.status.success() {
                 let err = String::from_utf8_lossy(&out.stderr);
                 return Err(format!(
-                    "the benchmark at {what} failed: {}",
+                    "the benchmark at {what} failed ({}): {}",
+                    out.status,
                     err.trim()
                         .lines()
                         .last()

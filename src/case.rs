@@ -839,7 +839,7 @@ impl Case {
                     return Err("body.motion = \"prescribed\" needs exactly one of body.velocity and body.velocity_table".into());
                 }
                 for w in b.velocity_table.windows(2) {
-                    // Also refuses times that are not numbers (NaN compares as unordered).
+                    // Refuses equal, decreasing and unordered (NaN) times alike.
                     if w[1][0].partial_cmp(&w[0][0]) != Some(std::cmp::Ordering::Greater) {
                         return Err("body.velocity_table: times must increase".into());
                     }

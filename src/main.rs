@@ -311,8 +311,18 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                 return Err(bad("--rounds must be at least 1".into()));
             }
             if l0.len() > 1 || threads.len() > 1 || rounds > 1 {
-                // A sweep: the case is checked here, then each run is a child process.
-                mps::bench::bench_case(case.as_deref()).map_err(bad)?;
+                // A sweep: the case is checked here at every spacing, then each run is a child
+                // process.
+                let base = mps::bench::bench_case(case.as_deref()).map_err(bad)?;
+                for &x in &l0 {
+                    base.clone()
+                        .apply(&Overrides {
+                            l0: Some(x),
+                            dt: None,
+                            end_time: None,
+                        })
+                        .map_err(|e| bad(format!("--l0 {x}: {e}")))?;
+                }
                 let mut args: Vec<String> = case.into_iter().collect();
                 if let Some(w) = warmup {
                     args.extend(["--warmup".into(), w.to_string()]);

@@ -465,12 +465,33 @@ fn a_benchmark_sweep_runs_every_configuration_and_refuses_bad_lists() {
             .count(),
         2
     );
-    // A failing run stops the sweep with its message and status 3.
+    // A spacing the case cannot take is refused before any run, as in a single run.
     let out = mps()
         .args(["bench", "dambreak", "--l0", "0.04,1000", "--steps", "1"])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("--l0 1000"), "{err}");
+    // A run that fails stops the sweep with its message and status 3: a pressure solve that
+    // cannot converge.
+    let dir = tmp("bench-sweep");
+    let text = preset("dambreak").replace(
+        "tolerance = 1e-8",
+        "tolerance = 1e-300\nmax_iterations = 1\nmax_failures = 1",
+    );
+    assert!(text.contains("1e-300"));
+    let file = dir.join("failing.toml");
+    std::fs::write(&file, text).unwrap();
+    let out = mps()
+        .arg("bench")
+        .arg(&file)
+        .args(["--l0", "0.04,0.02", "--steps", "2"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
-    assert!(err.contains("l0 = 1000 m"), "{err}");
+    assert!(err.contains("l0 = 0.04 m"), "{err}");
+    assert!(err.contains("converge"), "{err}");
 }

@@ -380,7 +380,7 @@ struct Transfer {
 /// and CG spends iterations undoing it. The refresh zeroes those rows of `P` and the matching
 /// entries of `R = Pᵀ` (the preconditioner stays symmetric positive definite), and restores
 /// them from the built values once a row is coupled again. In the full `wedge-tilt0` run the
-/// solves after entry went from 32.2 to 30.8 iterations on average with it; a hierarchy fresh
+/// solves after entry went from 32.4 to 31.2 iterations on average with it; a hierarchy fresh
 /// from its build is not changed (BENCHMARKS.md).
 struct Decoupled {
     /// Per finest row: decoupled in the matrix of the last refresh (or of the build).
@@ -440,9 +440,17 @@ impl Decoupled {
     }
 }
 
-/// The rows of `a` that hold one entry or none.
+/// The rows of `a` that hold their diagonal only (or no entry at all).
 fn decoupled_rows(a: &Csr) -> Vec<bool> {
-    a.indptr.windows(2).map(|w| w[1] - w[0] <= 1).collect()
+    a.indptr
+        .windows(2)
+        .enumerate()
+        .map(|(i, w)| match w[1] - w[0] {
+            0 => true,
+            1 => a.indices[w[0]] as usize == i,
+            _ => false,
+        })
+        .collect()
 }
 
 /// What [`coarsen`] produces for one level.
@@ -1915,7 +1923,11 @@ mod tests {
                     assert!((lo..hi).all(|k| tr.p.values[k] == p0[k]), "row {i}");
                 }
             }
-            assert!(p.nnz() > 0 && (0..a.nrows).any(|i| out(i) && p0[p.indptr[i]] != 0.0));
+            // Some of the rows taken out interpolated when built.
+            assert!(
+                (0..a.nrows)
+                    .any(|i| out(i) && (p.indptr[i]..p.indptr[i + 1]).any(|k| p0[k] != 0.0))
+            );
             // R is still Pᵀ.
             assert_eq!(dense(&tr.r.to_csr()), dense(&p.transpose()));
         }

@@ -172,9 +172,10 @@ pub const NARROW_MIN_ENTRIES: usize = 3_000_000;
 /// products have the bits of [`Csr::row_dot`].
 ///
 /// Where the matrix stays in cache the narrow product is a little slower than the full one
-/// (its conversions cost more than the bytes they save): 0.51–0.52 against 0.47 ms at 121 698
-/// unknowns, 1.9–2.3 against 2.4–3.9 ms at 465 000 (2 threads). The pressure system is written
-/// with a narrow copy from [`NARROW_MIN_ENTRIES`] entries on.
+/// (its conversions cost more than the bytes they save): 0.50–0.52 against 0.47 ms at 121 698
+/// unknowns. Where it does not, it is faster: 2.0–2.3 against 2.7–3.8 ms at 465 000 (2
+/// threads; BENCHMARKS.md). The pressure system is written with a narrow copy from
+/// [`NARROW_MIN_ENTRIES`] entries on.
 #[derive(Clone, Debug, Default)]
 pub struct NarrowValues {
     /// The first entry of each row (0 for an empty row).
@@ -184,8 +185,8 @@ pub struct NarrowValues {
 }
 
 impl NarrowValues {
-    /// Makes `self` the narrow copy of `a`'s values, reusing its storage; returns whether it
-    /// is exact (only then may it stand for `a`).
+    /// Makes `self` the narrow copy of `a`'s values, reusing its storage, and returns true if
+    /// it is exact; if not, `self` is left empty (and so is never used for `a`).
     pub fn assign(&mut self, a: &Csr) -> bool {
         const ENTRIES: usize = 16 * ROW_CHUNK;
         self.rest.resize(a.nnz(), 0.0);
@@ -220,7 +221,12 @@ impl NarrowValues {
                 changed
             })
             .sum();
-        changed == changed_first
+        let exact = changed == changed_first;
+        if !exact {
+            self.first.clear();
+            self.rest.clear();
+        }
+        exact
     }
 
     /// The storage for a matrix of `nrows` rows and `nnz` entries, for a writer that fills it
@@ -285,6 +291,8 @@ impl NarrowValues {
 
     /// y = A x, rows in parallel (the bits of [`Csr::matvec`]).
     pub fn matvec(&self, a: &Csr, x: &[f64], y: &mut [f64]) {
+        debug_assert_eq!(x.len(), a.ncols);
+        debug_assert_eq!(y.len(), a.nrows);
         y.par_chunks_mut(ROW_CHUNK).enumerate().for_each(|(c, ys)| {
             let base = c * ROW_CHUNK;
             for (k, yi) in ys.iter_mut().enumerate() {
@@ -295,6 +303,8 @@ impl NarrowValues {
 
     /// y = A x and returns x·y (the bits of [`Csr::matvec_dot`]).
     pub fn matvec_dot(&self, a: &Csr, x: &[f64], y: &mut [f64]) -> f64 {
+        debug_assert_eq!(x.len(), a.ncols);
+        debug_assert_eq!(y.len(), a.nrows);
         sum_by_chunks(y.par_chunks_mut(ROW_CHUNK), |base, ys| {
             let mut s = 0.0;
             for (k, yi) in ys.iter_mut().enumerate() {
@@ -457,6 +467,7 @@ mod tests {
         a.values[k] += 1e-12;
         assert!(!nv.assign(&a));
         assert!(!nv.is_copy_of(&a));
+        assert!(nv.is_empty());
     }
 
     #[test]

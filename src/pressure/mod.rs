@@ -271,6 +271,7 @@ pub fn assemble(
     // A pinned row's diagonal, its first entry, changed: the narrow copy follows.
     if with_narrow {
         for &i in &pinned_rows {
+            debug_assert_eq!(m.indices[m.indptr[i]] as usize, i, "diagonal first");
             narrow.set_first(i, m.values[m.indptr[i]]);
         }
     }
