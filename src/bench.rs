@@ -302,12 +302,14 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// interleaved within each round (so that a slow spell of the machine touches all of them
 /// alike), each in its own process (`exe bench … --json`: its own thread pool and its own peak
 /// memory). `args` are the arguments common to all runs (case, warm-up and timed steps).
+/// Returns the rows with the runs made, and the error that stopped the sweep, if one did (the
+/// runs made before it are kept).
 pub fn sweep(
     exe: &Path,
     args: &[String],
     points: &[SweepPoint],
     rounds: usize,
-) -> Result<Vec<SweepRow>, String> {
+) -> (Vec<SweepRow>, Option<String>) {
     let mut rows: Vec<SweepRow> = points
         .iter()
         .map(|&point| SweepRow {
@@ -315,38 +317,42 @@ pub fn sweep(
             runs: Vec::new(),
         })
         .collect();
-    for round in 0..rounds {
-        for row in rows.iter_mut() {
-            let mut cmd = std::process::Command::new(exe);
-            cmd.arg("bench").args(args).arg("--json");
-            if let Some(l0) = row.point.l0 {
-                cmd.arg("--l0").arg(l0.to_string());
+    let mut run_all = || -> Result<(), String> {
+        for round in 0..rounds {
+            for row in rows.iter_mut() {
+                let mut cmd = std::process::Command::new(exe);
+                cmd.arg("bench").args(args).arg("--json");
+                if let Some(l0) = row.point.l0 {
+                    cmd.arg("--l0").arg(l0.to_string());
+                }
+                if let Some(t) = row.point.threads {
+                    cmd.arg("--threads").arg(t.to_string());
+                }
+                let what = describe(&row.point);
+                eprintln!("mps: round {} of {rounds}: {what}", round + 1);
+                let out = cmd
+                    .output()
+                    .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
+                if !out.status.success() {
+                    let err = String::from_utf8_lossy(&out.stderr);
+                    return Err(format!(
+                        "the benchmark at {what} failed ({}): {}",
+                        out.status,
+                        err.trim()
+                            .lines()
+                            .last()
+                            .map_or("no message", |l| l.trim_start_matches("error: "))
+                    ));
+                }
+                let report: BenchReport = serde_json::from_slice(&out.stdout)
+                    .map_err(|e| format!("the benchmark at {what} printed no report: {e}"))?;
+                row.runs.push(report);
             }
-            if let Some(t) = row.point.threads {
-                cmd.arg("--threads").arg(t.to_string());
-            }
-            let what = describe(&row.point);
-            eprintln!("mps: round {} of {rounds}: {what}", round + 1);
-            let out = cmd
-                .output()
-                .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
-            if !out.status.success() {
-                let err = String::from_utf8_lossy(&out.stderr);
-                return Err(format!(
-                    "the benchmark at {what} failed ({}): {}",
-                    out.status,
-                    err.trim()
-                        .lines()
-                        .last()
-                        .map_or("no message", |l| l.trim_start_matches("error: "))
-                ));
-            }
-            let report: BenchReport = serde_json::from_slice(&out.stdout)
-                .map_err(|e| format!("the benchmark at {what} printed no report: {e}"))?;
-            row.runs.push(report);
         }
-    }
-    Ok(rows)
+        Ok(())
+    };
+    let error = run_all().err();
+    (rows, error)
 }
 
 /// "l0 = 0.005 m, 2 threads" (or the case's spacing, all cores).

@@ -348,13 +348,16 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                     .collect();
                 let exe = std::env::current_exe()
                     .map_err(|e| (3, format!("cannot find the mps executable: {e}")))?;
-                let rows = mps::bench::sweep(&exe, &args, &points, rounds).map_err(|e| (3, e))?;
-                if json {
-                    println!("{}", serde_json::to_string_pretty(&rows).unwrap());
-                } else {
-                    print!("{}", mps::bench::sweep_table(&rows));
+                let (rows, error) = mps::bench::sweep(&exe, &args, &points, rounds);
+                // What was measured is printed even when a later run failed.
+                if rows.iter().any(|r| !r.runs.is_empty()) {
+                    if json {
+                        println!("{}", serde_json::to_string_pretty(&rows).unwrap());
+                    } else {
+                        print!("{}", mps::bench::sweep_table(&rows));
+                    }
                 }
-                return Ok(());
+                return error.map_or(Ok(()), |e| Err((3, e)));
             }
             Threads {
                 threads: threads.first().copied(),

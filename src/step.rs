@@ -349,13 +349,9 @@ impl Stepper {
         if rebuild {
             self.solver.invalidate();
         }
-        let st = self.solver.solve(
-            pressure::solver::Operator::with_narrow(&sys.matrix, &sys.narrow),
-            &sys.rhs,
-            &mut x,
-            self.tol,
-            self.max_iter,
-        );
+        let st = self
+            .solver
+            .solve(sys.operator(), &sys.rhs, &mut x, self.tol, self.max_iter);
         if rebuild {
             (self.precond_age, self.fresh_iterations) = (1, st.iterations);
         } else {

@@ -44,12 +44,12 @@ pub const NOT_UNKNOWN: u32 = u32::MAX;
 /// The assembled PPE.
 #[derive(Debug)]
 pub struct PressureSystem {
-    /// The matrix, one row per unknown.
-    pub matrix: Csr,
+    /// The matrix, one row per unknown ([`PressureSystem::matrix`]).
+    matrix: Csr,
     /// Its values as CG's products read them (diagonals in `f64`, the rest in `f32`: exact,
     /// see `single`), written with them when the matrix has at least `narrow_from` entries,
-    /// else empty.
-    pub narrow: NarrowValues,
+    /// else empty. Both are written only by [`assemble`], so the copy cannot go stale.
+    narrow: NarrowValues,
     /// The right-hand side.
     pub rhs: Vec<Real>,
     /// Unknown index of each particle, or [`NOT_UNKNOWN`].
@@ -63,6 +63,18 @@ pub struct PressureSystem {
     anchored: Vec<bool>,
     /// The number of entries from which `narrow` is written ([`csr::NARROW_MIN_ENTRIES`]).
     pub narrow_from: usize,
+}
+
+impl PressureSystem {
+    /// The matrix, one row per unknown.
+    pub fn matrix(&self) -> &Csr {
+        &self.matrix
+    }
+
+    /// The matrix as the solvers multiply by it: through its narrow copy when one is written.
+    pub fn operator(&self) -> solver::Operator<'_> {
+        solver::Operator::with_narrow(&self.matrix, &self.narrow)
+    }
 }
 
 impl Default for PressureSystem {

@@ -95,7 +95,7 @@ fn nonzero_rhs(b: &[f64], x: &mut [f64]) -> Option<f64> {
 
 /// The matrix a solver multiplies by: a [`Csr`], read directly or, where the caller has one,
 /// through its exact narrow copy ([`NarrowValues`]: 8 instead of 12 bytes per entry, the same
-/// bits; the pressure system carries one, see [`crate::pressure::PressureSystem::narrow`]).
+/// bits; the pressure system carries one, see [`crate::pressure::PressureSystem::operator`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Operator<'a> {
     a: &'a Csr,
