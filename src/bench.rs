@@ -355,10 +355,14 @@ pub fn sweep(
     (rows, error)
 }
 
+/// "l0 = 0.005 m" (or the case's spacing).
+fn describe_l0(l0: Option<f64>) -> String {
+    l0.map_or("the case's l0".to_string(), |l| format!("l0 = {l} m"))
+}
+
 /// "l0 = 0.005 m, 2 threads" (or the case's spacing, all cores).
 fn describe(p: &SweepPoint) -> String {
-    let l0 =
-        p.l0.map_or("the case's l0".to_string(), |l| format!("l0 = {l} m"));
+    let l0 = describe_l0(p.l0);
     let t = match p.threads {
         None => "all cores".to_string(),
         Some(1) => "1 thread".to_string(),
@@ -434,7 +438,7 @@ pub fn sweep_table(rows: &[SweepRow]) -> String {
                     let _ = writeln!(
                         s,
                         "threads at {}: {} against {}: x{:.2} (median step {:.1} -> {:.1} ms)",
-                        l0.map_or("the case's l0".to_string(), |l| format!("l0 = {l} m")),
+                        describe_l0(l0),
                         b.runs[0].threads,
                         a.runs[0].threads,
                         a.median_step_ms() / b.median_step_ms(),

@@ -425,9 +425,9 @@ impl Decoupled {
 
     /// Takes the rows decoupled in `a` out of `tr` and puts back those coupled again.
     fn update(&mut self, a: &Csr, tr: &mut Transfer) {
-        let now = decoupled_rows(a);
-        for (i, (&was, &is)) in self.rows.iter().zip(&now).enumerate() {
-            if was == is {
+        for (i, was) in self.rows.iter_mut().enumerate() {
+            let is = decoupled(a, i);
+            if *was == is {
                 continue;
             }
             for k in tr.p.indptr[i] as usize..tr.p.indptr[i + 1] as usize {
@@ -435,22 +435,16 @@ impl Decoupled {
                 tr.p.values[k] = v;
                 tr.r.values[self.r_pos[k] as usize] = v;
             }
+            *was = is;
         }
-        self.rows = now;
     }
 }
 
-/// The rows of `a` that hold their diagonal only (or no entry at all).
-fn decoupled_rows(a: &Csr) -> Vec<bool> {
-    a.indptr
-        .windows(2)
-        .enumerate()
-        .map(|(i, w)| match w[1] - w[0] {
-            0 => true,
-            1 => a.indices[w[0]] as usize == i,
-            _ => false,
-        })
-        .collect()
+/// Whether row `i` of `a` holds its diagonal only (or no entry at all).
+#[inline]
+fn decoupled(a: &Csr, i: usize) -> bool {
+    let (lo, hi) = (a.indptr[i], a.indptr[i + 1]);
+    hi == lo || (hi == lo + 1 && a.indices[lo] as usize == i)
 }
 
 /// What [`coarsen`] produces for one level.

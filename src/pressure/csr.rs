@@ -93,12 +93,7 @@ impl Csr {
     pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
         debug_assert_eq!(x.len(), self.ncols);
         debug_assert_eq!(y.len(), self.nrows);
-        y.par_chunks_mut(ROW_CHUNK).enumerate().for_each(|(c, ys)| {
-            let base = c * ROW_CHUNK;
-            for (k, yi) in ys.iter_mut().enumerate() {
-                *yi = self.row_dot(base + k, x);
-            }
-        });
+        rows_into(y, |i| self.row_dot(i, x));
     }
 
     /// y = A x and returns x·y, in one pass (rows in parallel). The dot product is summed like
@@ -107,14 +102,7 @@ impl Csr {
     pub fn matvec_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
         debug_assert_eq!(x.len(), self.ncols);
         debug_assert_eq!(y.len(), self.nrows);
-        sum_by_chunks(y.par_chunks_mut(ROW_CHUNK), |base, ys| {
-            let mut s = 0.0;
-            for (k, yi) in ys.iter_mut().enumerate() {
-                *yi = self.row_dot(base + k, x);
-                s += x[base + k] * *yi;
-            }
-            s
-        })
+        rows_into_dot(x, y, |i| self.row_dot(i, x))
     }
 
     /// (A x)_i for one row.
@@ -293,27 +281,38 @@ impl NarrowValues {
     pub fn matvec(&self, a: &Csr, x: &[f64], y: &mut [f64]) {
         debug_assert_eq!(x.len(), a.ncols);
         debug_assert_eq!(y.len(), a.nrows);
-        y.par_chunks_mut(ROW_CHUNK).enumerate().for_each(|(c, ys)| {
-            let base = c * ROW_CHUNK;
-            for (k, yi) in ys.iter_mut().enumerate() {
-                *yi = self.row_dot(a, base + k, x);
-            }
-        });
+        rows_into(y, |i| self.row_dot(a, i, x));
     }
 
     /// y = A x and returns x·y (the bits of [`Csr::matvec_dot`]).
     pub fn matvec_dot(&self, a: &Csr, x: &[f64], y: &mut [f64]) -> f64 {
         debug_assert_eq!(x.len(), a.ncols);
         debug_assert_eq!(y.len(), a.nrows);
-        sum_by_chunks(y.par_chunks_mut(ROW_CHUNK), |base, ys| {
-            let mut s = 0.0;
-            for (k, yi) in ys.iter_mut().enumerate() {
-                *yi = self.row_dot(a, base + k, x);
-                s += x[base + k] * *yi;
-            }
-            s
-        })
+        rows_into_dot(x, y, |i| self.row_dot(a, i, x))
     }
+}
+
+/// `y_i ← row(i)` for every row, in parallel over chunks of [`ROW_CHUNK`] rows.
+fn rows_into(y: &mut [f64], row: impl Fn(usize) -> f64 + Sync) {
+    y.par_chunks_mut(ROW_CHUNK).enumerate().for_each(|(c, ys)| {
+        let base = c * ROW_CHUNK;
+        for (k, yi) in ys.iter_mut().enumerate() {
+            *yi = row(base + k);
+        }
+    });
+}
+
+/// [`rows_into`], returning x·y summed like [`dot`] (per chunk in row order, then the chunks in
+/// order), so that it does not depend on the number of threads.
+fn rows_into_dot(x: &[f64], y: &mut [f64], row: impl Fn(usize) -> f64 + Sync) -> f64 {
+    sum_by_chunks(y.par_chunks_mut(ROW_CHUNK), |base, ys| {
+        let mut s = 0.0;
+        for (k, yi) in ys.iter_mut().enumerate() {
+            *yi = row(base + k);
+            s += x[base + k] * *yi;
+        }
+        s
+    })
 }
 
 /// `Σ_k v_k x[c_k]`, the product of one sparse row with a dense vector, summed in two
