@@ -2,11 +2,11 @@
 //!
 //! Space is cut into square cells of side r_max = max(r_e, r_e,lap); a particle's neighbours
 //! lie in its own cell and the eight around it. Building the list is O(N): a counting sort of
-//! particles by cell, then two parallel passes per particle over nine cells, one counting its
-//! pairs and one writing them (and, in [`build_into_with_sums`], summing the number density,
-//! asymmetry and divergence of eqs. (5), (10) and (6) on the way). The result is a
-//! compressed list (CSR): particle `i`'s neighbours are `offsets[i]..offsets[i+1]`, and for each
-//! pair the kernel weights are stored once, so the operators never recompute them. The offset
+//! particles by cell, then one parallel pass per particle over nine cells writing its pairs
+//! (and, in [`build_into_with_sums`], summing the number density, asymmetry and divergence of
+//! eqs. (5), (10) and (6) on the way). The result is a compressed list: particle `i`'s
+//! neighbours are `offsets[i]..ends[i]` ([`Neighbors::range`]), and for each pair the kernel
+//! weights are stored once, so the operators never recompute them. The offset
 //! r_j − r_i is recomputed from the positions the lists were built at ([`Neighbors::d`]), so the
 //! lists serve those positions only (r* within a step). Dummy particles get empty lists: no
 //! equation is solved for them.
@@ -21,10 +21,18 @@ use rayon::prelude::*;
 const CHUNK: usize = 1024;
 
 /// Neighbour pairs within r_max of each particle, with their geometry.
+///
+/// Particle `i`'s pairs are `offsets[i]..ends[i]` of the pair arrays ([`Neighbors::range`]).
+/// The lists of one chunk of particles are contiguous, and each chunk has room for a few more
+/// pairs than it had at the last build: the build then writes every pair straight into its
+/// place in one pass, without first counting each particle's pairs (see [`build_into`]).
+/// Entries between one chunk's last pair and the next chunk's first are never read.
 #[derive(Clone, Debug, Default)]
 pub struct Neighbors {
-    /// Start of each particle's list; length N + 1.
+    /// Start of each particle's list; length N + 1 (the last entry is the arrays' length).
     pub offsets: Vec<usize>,
+    /// End of each particle's list; length N.
+    pub ends: Vec<usize>,
     /// Neighbour index j of each pair.
     pub j: Vec<u32>,
     /// W(|r_j − r_i|) with radius r_e (number density, gradient, divergence, surface).
@@ -32,6 +40,10 @@ pub struct Neighbors {
     /// W(|r_j − r_i|) with radius r_e,lap (Laplacian); empty when r_e,lap = r_e, where it would
     /// repeat `w` (read it through [`Neighbors::wl`]).
     pub wl: Vec<Real>,
+    /// Room for pairs of each chunk of [`CHUNK`] particles.
+    room: Vec<usize>,
+    /// Number of pairs.
+    pairs: usize,
 }
 
 impl Neighbors {
@@ -47,7 +59,7 @@ impl Neighbors {
     /// The pair range of particle `i`.
     #[inline]
     pub fn range(&self, i: usize) -> std::ops::Range<usize> {
-        self.offsets[i]..self.offsets[i + 1]
+        self.offsets[i]..self.ends[i]
     }
 
     /// The Laplacian's weights of all pairs: `wl`, or `w` when both radii are the same.
@@ -60,9 +72,9 @@ impl Neighbors {
         }
     }
 
-    /// Total number of stored pairs.
+    /// Total number of pairs.
     pub fn pairs(&self) -> usize {
-        self.j.len()
+        self.pairs
     }
 }
 
@@ -186,10 +198,10 @@ impl CellGrid {
 
 /// Builds the neighbour lists of all particles at their current positions.
 ///
-/// Two parallel passes over the cells: the first counts each particle's neighbours, the second
-/// writes them straight into their final place (no per-chunk buffers to concatenate). The cell
-/// grid keeps a copy of the positions in cell order, so the inner loop reads memory
-/// contiguously whatever the particle order.
+/// One parallel pass over the cells writes each chunk of particles' pairs into their place
+/// (counted first only when there is no room laid out yet, see [`Neighbors`]). The cell grid
+/// keeps a copy of the positions in cell order, so the inner loop reads memory contiguously
+/// whatever the particle order.
 pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, String> {
     let mut nb = Neighbors::default();
     build_into(particles, reference, &mut nb)?;
@@ -199,7 +211,7 @@ pub fn build(particles: &Particles, reference: &Reference) -> Result<Neighbors, 
 /// [`build`] into the arrays of `nb`, which are reused: a time step's lists have nearly the
 /// length of the previous step's, so after the first step the pair arrays are neither
 /// allocated nor cleared (about 20 MB per step at 125 000 particles, 12 bytes per pair), only
-/// overwritten.
+/// overwritten, each chunk of particles in the room its last build left it.
 pub fn build_into(
     particles: &Particles,
     reference: &Reference,
@@ -237,13 +249,18 @@ pub fn build_into_with_sums(
 /// The output slices of [`build_into_with_sums`] (one chunk of particles, or all of them).
 type SumsOut<'a> = (&'a mut [Real], &'a mut [Vector], &'a mut [Real]);
 
-/// The two-pass build of [`build_into`], with the sums of [`build_into_with_sums`] when `sums`
-/// is given.
+/// The build of [`build_into`], with the sums of [`build_into_with_sums`] when `sums` is given.
+///
+/// The lists are written in one pass over the candidates, each chunk of particles into the
+/// room the last build left it. Only on the first build, after the number of particles
+/// changed, or when a chunk outgrew its room, are the pairs of each chunk counted first (a
+/// second test of every candidate: 3.4–4.4 ms of the 11–12 ms of a 125 000-particle build,
+/// BENCHMARKS.md) and the room laid out anew.
 fn build_lists(
     particles: &Particles,
     reference: &Reference,
     nb: &mut Neighbors,
-    sums: Option<SumsOut>,
+    mut sums: Option<SumsOut>,
 ) -> Result<(), String> {
     let (re, rel) = (reference.re, reference.re_lap);
     let rmax = re.max(rel);
@@ -253,32 +270,6 @@ fn build_lists(
     let n = particles.len();
     let rmax2 = rmax * rmax;
     let spos: Vec<Vector> = grid.sorted.par_iter().map(|&j| pos[j as usize]).collect();
-    // With r_e = r_e,lap (the paper's cases) both weights are the same number: computed and
-    // stored once (see `Neighbors::wl`).
-    let same_radius = re == rel;
-    // A pair is kept when 0 < d² < r_max²: a coincident pair (d = 0) has no direction.
-    let keep = |d2: Real| d2 < rmax2 && d2 > 0.0;
-    let counts: Vec<usize> = (0..n)
-        .into_par_iter()
-        .with_min_len(CHUNK)
-        .map(|i| {
-            if kind[i] == Kind::Dummy {
-                return 0;
-            }
-            let pi = pos[i];
-            let mut c = 0;
-            grid.for_each_near(pi, &spos, |_, _, pj| {
-                c += keep((pj - pi).norm2()) as usize;
-            });
-            c
-        })
-        .collect();
-    crate::pressure::csr::row_offsets(&counts, &mut nb.offsets);
-    let total = nb.offsets[n];
-    // `resize` keeps the old contents and fills only what grows: every entry is overwritten.
-    nb.j.resize(total, 0);
-    nb.w.resize(total, 0.0);
-    nb.wl.resize(if same_radius { 0 } else { total }, 0.0);
     // The velocities in cell order, for the sums.
     let vel = &particles.vel;
     let svel: Vec<Vector> = if sums.is_some() {
@@ -286,65 +277,180 @@ fn build_lists(
     } else {
         Vec::new()
     };
-    let coef = reference.grad_coef();
-    // Cut the output arrays into one disjoint piece per chunk of particles.
-    let mut pieces = Vec::with_capacity(n / CHUNK + 1);
-    {
-        let (mut js, mut ws, mut wls) = (&mut nb.j[..], &mut nb.w[..], &mut nb.wl[..]);
-        let mut sums = sums;
-        let mut first = 0;
-        while first < n {
-            let last = (first + CHUNK).min(n);
-            let len = nb.offsets[last] - nb.offsets[first];
-            let (a, ra) = std::mem::take(&mut js).split_at_mut(len);
-            let (c, rc) = std::mem::take(&mut ws).split_at_mut(len);
-            let (d, rd) = std::mem::take(&mut wls).split_at_mut(if same_radius { 0 } else { len });
-            let piece_sums = sums.take().map(|(sn, sf, sd)| {
-                let (n0, n1) = sn.split_at_mut(last - first);
-                let (f0, f1) = sf.split_at_mut(last - first);
-                let (d0, d1) = sd.split_at_mut(last - first);
-                sums = Some((n1, f1, d1));
-                (n0, f0, d0)
-            });
-            pieces.push((first..last, a, c, d, piece_sums));
-            (js, ws, wls) = (ra, rc, rd);
-            first = last;
+    let lists = Lists {
+        grid: &grid,
+        spos: &spos,
+        svel: &svel,
+        pos,
+        vel,
+        kind,
+        re,
+        rel,
+        rmax2,
+        coef: reference.grad_coef(),
+    };
+    let nchunks = n.div_ceil(CHUNK);
+    if nb.room.len() != nchunks || nb.ends.len() != n {
+        nb.room.clear();
+    }
+    loop {
+        if nb.room.is_empty() {
+            nb.room = (0..nchunks)
+                .into_par_iter()
+                .map(|c| {
+                    let pairs: usize = (c * CHUNK..((c + 1) * CHUNK).min(n))
+                        .map(|i| lists.count(i))
+                        .sum();
+                    pairs + pairs / ROOM_SLACK + ROOM_EXTRA
+                })
+                .collect();
+        }
+        let reborrowed = sums
+            .as_mut()
+            .map(|(sn, sf, sd)| (&mut **sn, &mut **sf, &mut **sd));
+        if lists.write(nb, reborrowed) {
+            return Ok(());
+        }
+        nb.room.clear();
+    }
+}
+
+/// Room left for a chunk's pairs beyond those of its last build: a 1/`ROOM_SLACK` part more,
+/// plus `ROOM_EXTRA` pairs. Between reorderings a chunk holds the same particles and its
+/// count of pairs changes by a few per step; 6 % is about 800 pairs per chunk of 1024
+/// particles, and costs 1.2 MB at 125 000 particles.
+const ROOM_SLACK: usize = 16;
+/// See [`ROOM_SLACK`].
+const ROOM_EXTRA: usize = 64;
+
+/// What one build reads: the particles, in their order and in cell order, and the radii.
+struct Lists<'a> {
+    grid: &'a CellGrid,
+    spos: &'a [Vector],
+    svel: &'a [Vector],
+    pos: &'a [Vector],
+    vel: &'a [Vector],
+    kind: &'a [Kind],
+    re: Real,
+    rel: Real,
+    rmax2: Real,
+    coef: Real,
+}
+
+impl Lists<'_> {
+    /// A pair is kept when 0 < d² < r_max²: a coincident pair (d = 0) has no direction.
+    #[inline]
+    fn keep(&self, d2: Real) -> bool {
+        d2 < self.rmax2 && d2 > 0.0
+    }
+
+    /// The number of pairs of particle `i`.
+    fn count(&self, i: usize) -> usize {
+        if self.kind[i] == Kind::Dummy {
+            return 0;
+        }
+        let pi = self.pos[i];
+        let mut c = 0;
+        self.grid.for_each_near(pi, self.spos, |_, _, pj| {
+            c += self.keep((pj - pi).norm2()) as usize;
+        });
+        c
+    }
+
+    /// Writes every chunk's lists into its room in `nb` (and the sums of eqs. (5), (10), (6)
+    /// into `sums`); false if a chunk did not fit, and `nb` must then be laid out anew.
+    fn write(&self, nb: &mut Neighbors, sums: Option<SumsOut>) -> bool {
+        let n = self.pos.len();
+        // With r_e = r_e,lap (the paper's cases) both weights are the same number: computed
+        // and stored once (see `Neighbors::wl`).
+        let same_radius = self.re == self.rel;
+        let total: usize = nb.room.iter().sum();
+        nb.offsets.resize(n + 1, 0);
+        nb.offsets[n] = total;
+        nb.ends.resize(n, 0);
+        // `resize` keeps the old contents and fills only what grows: every entry read is
+        // overwritten.
+        nb.j.resize(total, 0);
+        nb.w.resize(total, 0.0);
+        nb.wl.resize(if same_radius { 0 } else { total }, 0.0);
+        // Cut the arrays into one disjoint piece per chunk of particles.
+        let mut pieces = Vec::with_capacity(nb.room.len());
+        {
+            let (mut js, mut ws, mut wls) = (&mut nb.j[..], &mut nb.w[..], &mut nb.wl[..]);
+            let (mut starts, mut ends) = (&mut nb.offsets[..n], &mut nb.ends[..]);
+            let mut sums = sums;
+            let mut base = 0;
+            for (c, &room) in nb.room.iter().enumerate() {
+                let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                let (a, ra) = std::mem::take(&mut js).split_at_mut(room);
+                let (b, rb) = std::mem::take(&mut ws).split_at_mut(room);
+                let (d, rd) =
+                    std::mem::take(&mut wls).split_at_mut(if same_radius { 0 } else { room });
+                let (e, re) = std::mem::take(&mut starts).split_at_mut(last - first);
+                let (f, rf) = std::mem::take(&mut ends).split_at_mut(last - first);
+                let piece_sums = sums.take().map(|(sn, sf, sd)| {
+                    let (n0, n1) = sn.split_at_mut(last - first);
+                    let (f0, f1) = sf.split_at_mut(last - first);
+                    let (d0, d1) = sd.split_at_mut(last - first);
+                    sums = Some((n1, f1, d1));
+                    (n0, f0, d0)
+                });
+                pieces.push((first..last, base, (a, b, d), (e, f), piece_sums));
+                (js, ws, wls, starts, ends) = (ra, rb, rd, re, rf);
+                base += room;
+            }
+        }
+        let written: Option<usize> = pieces
+            .into_par_iter()
+            .map(|(range, base, (js, ws, wls), (starts, ends), mut out)| {
+                let first = range.start;
+                let room = js.len();
+                let mut k = 0;
+                let mut fits = true;
+                for i in range {
+                    let o = i - first;
+                    starts[o] = base + k;
+                    let mut acc = PairSums::default();
+                    if self.kind[i] != Kind::Dummy {
+                        let (pi, ui) = (self.pos[i], self.vel[i]);
+                        self.grid.for_each_near(pi, self.spos, |s, j, pj| {
+                            let d = pj - pi;
+                            let d2 = d.norm2();
+                            if self.keep(d2) {
+                                if k == room {
+                                    fits = false;
+                                    return;
+                                }
+                                let r = d2.sqrt();
+                                let w = weight(r, self.re);
+                                js[k] = j;
+                                ws[k] = w;
+                                if !same_radius {
+                                    wls[k] = weight(r, self.rel);
+                                }
+                                if out.is_some() {
+                                    acc.add(w, d, d2, r, self.svel[s] - ui);
+                                }
+                                k += 1;
+                            }
+                        });
+                    }
+                    ends[o] = base + k;
+                    if let Some((sn, sf, sd)) = out.as_mut() {
+                        (sn[o], sf[o], sd[o]) = acc.finish(self.coef);
+                    }
+                }
+                fits.then_some(k)
+            })
+            .sum();
+        match written {
+            Some(pairs) => {
+                nb.pairs = pairs;
+                true
+            }
+            None => false,
         }
     }
-    pieces
-        .into_par_iter()
-        .for_each(|(range, js, ws, wls, mut out)| {
-            let first = range.start;
-            let mut k = 0;
-            for i in range {
-                let mut acc = PairSums::default();
-                if kind[i] != Kind::Dummy {
-                    let (pi, ui) = (pos[i], vel[i]);
-                    grid.for_each_near(pi, &spos, |s, j, pj| {
-                        let d = pj - pi;
-                        let d2 = d.norm2();
-                        if keep(d2) {
-                            let r = d2.sqrt();
-                            let w = weight(r, re);
-                            js[k] = j;
-                            ws[k] = w;
-                            if !same_radius {
-                                wls[k] = weight(r, rel);
-                            }
-                            if out.is_some() {
-                                acc.add(w, d, d2, r, svel[s] - ui);
-                            }
-                            k += 1;
-                        }
-                    });
-                }
-                if let Some((sn, sf, sd)) = out.as_mut() {
-                    let o = i - first;
-                    (sn[o], sf[o], sd[o]) = acc.finish(coef);
-                }
-            }
-        });
-    Ok(())
 }
 
 /// A permutation that lists particles cell by cell (row-major cells), for memory locality:
@@ -401,9 +507,11 @@ mod tests {
 
     #[test]
     fn lists_built_into_kept_arrays_equal_fresh_ones() {
-        // A larger cloud, then a smaller one, then the larger again, into the same arrays:
-        // stale entries must never show.
-        let cloud = |n: usize, seed: u64| {
+        // Clouds built one after the other into the same arrays: more particles, then fewer
+        // (laid out anew), the same number moved a little (written into the room of the last
+        // build), squeezed into a smaller box (chunks outgrow their room) and spread out again.
+        // Stale entries must never show.
+        let cloud = |n: usize, seed: u64, w: f64, h: f64| {
             let mut p = Particles::default();
             let mut s = seed;
             for _ in 0..n {
@@ -414,20 +522,35 @@ mod tests {
                     (s >> 11) as f64 / (1u64 << 53) as f64
                 };
                 let (x, y) = (next(), next());
-                p.push(Vector::new(0.3 * x, 0.2 * y), Kind::Fluid, NO_BODY);
+                p.push(Vector::new(w * x, h * y), Kind::Fluid, NO_BODY);
             }
             p
         };
-        let r = Reference::new(0.01, 0.021, 0.021);
-        let mut kept = Neighbors::default();
-        for (n, seed) in [(3000, 1), (800, 2), (3000, 3)] {
-            let p = cloud(n, seed);
-            build_into(&p, &r, &mut kept).unwrap();
-            let fresh = build(&p, &r).unwrap();
-            assert_eq!(kept.offsets, fresh.offsets);
-            assert_eq!(kept.j, fresh.j);
-            assert_eq!(kept.w, fresh.w);
-            assert!(kept.wl.is_empty() && fresh.wl.is_empty());
+        for r in [
+            Reference::new(0.01, 0.021, 0.021),
+            Reference::new(0.01, 0.021, 0.031),
+        ] {
+            let mut kept = Neighbors::default();
+            for (n, seed, w, h) in [
+                (3000, 1, 0.3, 0.2),
+                (800, 2, 0.3, 0.2),
+                (3000, 3, 0.3, 0.2),
+                (3000, 3, 0.301, 0.2),
+                (3000, 4, 0.2, 0.15),
+                (3000, 5, 0.3, 0.2),
+            ] {
+                let p = cloud(n, seed, w, h);
+                build_into(&p, &r, &mut kept).unwrap();
+                let fresh = build(&p, &r).unwrap();
+                assert_eq!(kept.offsets.len(), n + 1);
+                assert_eq!(kept.pairs(), fresh.pairs());
+                for i in 0..n {
+                    let (a, b) = (kept.range(i), fresh.range(i));
+                    assert_eq!(kept.j[a.clone()], fresh.j[b.clone()], "particle {i}");
+                    assert_eq!(kept.w[a.clone()], fresh.w[b.clone()], "particle {i}");
+                    assert_eq!(kept.wl()[a], fresh.wl()[b], "particle {i}");
+                }
+            }
         }
     }
 
