@@ -179,7 +179,7 @@ pub fn gradient(
     phi: &[Real],
     dummies: Option<(&[Kind], Vector)>,
 ) -> Vec<Vector> {
-    gradient_offset(nb, r, pos, phi, dummies, None)
+    gradient_offset(nb, r, pos, phi, dummies, Offset::Zero)
 }
 
 /// Pairs closer than this many l0 use this distance in the 1/|r_ij|² of the gradient.
@@ -194,22 +194,40 @@ pub const GRADIENT_MIN_DISTANCE: Real = 0.5;
 
 /// The local minimum P̂_i = min(φ_i, min_j φ_j) over particle i and its non-dummy neighbours.
 pub fn local_minimum(nb: &Neighbors, phi: &[Real], kind: &[Kind]) -> Vec<Real> {
-    per_particle(phi.len(), |i| {
-        let mut m = phi[i];
-        for k in nb.range(i) {
-            let j = nb.j[k] as usize;
-            if kind[j] != Kind::Dummy {
-                m = m.min(phi[j]);
-            }
+    per_particle(phi.len(), |i| local_minimum_at(nb, phi, kind, i))
+}
+
+/// [`local_minimum`] of particle `i`.
+#[inline]
+fn local_minimum_at(nb: &Neighbors, phi: &[Real], kind: &[Kind], i: usize) -> Real {
+    let mut m = phi[i];
+    for k in nb.range(i) {
+        let j = nb.j[k] as usize;
+        if kind[j] != Kind::Dummy {
+            m = m.min(phi[j]);
         }
-        m
-    })
+    }
+    m
+}
+
+/// The per-particle offset P̂_i of [`gradient_offset`].
+#[derive(Clone, Copy, Debug)]
+pub enum Offset<'a> {
+    /// P̂_i = 0: eq. (3) itself.
+    Zero,
+    /// P̂_i given for every particle.
+    Given(&'a [Real]),
+    /// P̂_i the [`local_minimum`] over the non-dummy particles of these kinds, formed particle
+    /// by particle in the gradient's own pass: each particle's pairs are read for the minimum
+    /// and then again, still in cache, for the sum (the same numbers as [`local_minimum`]
+    /// followed by [`Offset::Given`], without a separate pass over all pairs).
+    LocalMinimum(&'a [Kind]),
 }
 
 /// Eq. (3) with a per-particle offset P̂_i subtracted from both pressures of each pair:
 /// ⟨∇φ⟩_i = (D/n⁰) Σ_{j≠i} (φ_j + φ_i − 2 P̂_i)/|r_j − r_i|² · (r_j − r_i) W(|r_j − r_i|).
 ///
-/// With `offset = None` this is eq. (3) itself. With P̂_i the local minimum
+/// With [`Offset::Zero`] this is eq. (3) itself. With P̂_i the local minimum
 /// ([`local_minimum`]) the gradient of a linear field on a full lattice is unchanged, but the
 /// repulsion term 2(φ_i − P̂_i) Σ r_ij W/|r_ij|² scales with the local pressure *difference*
 /// instead of the pressure itself (see `step` for why that matters).
@@ -219,13 +237,18 @@ pub fn gradient_offset(
     pos: &[Vector],
     phi: &[Real],
     dummies: Option<(&[Kind], Vector)>,
-    offset: Option<&[Real]>,
+    offset: Offset,
 ) -> Vec<Vector> {
     let c = r.grad_coef();
     let floor2 = (GRADIENT_MIN_DISTANCE * r.l0).powi(2);
     per_particle(phi.len(), |i| {
         let mut g = Vector::ZERO;
-        let base = phi[i] - offset.map_or(0.0, |o| 2.0 * o[i]);
+        let base = phi[i]
+            - match offset {
+                Offset::Zero => 0.0,
+                Offset::Given(o) => 2.0 * o[i],
+                Offset::LocalMinimum(kind) => 2.0 * local_minimum_at(nb, phi, kind, i),
+            };
         for k in nb.range(i) {
             let j = nb.j[k] as usize;
             let d = nb.d(pos, i, k);
@@ -358,6 +381,38 @@ mod tests {
             assert_eq!(df[i].y.to_bits(), sf[i].y.to_bits(), "F.y at {i}");
             assert_eq!(dd[i].to_bits(), sd[i].to_bits(), "div at {i}");
         }
+    }
+
+    #[test]
+    fn local_minimum_formed_in_the_gradient_pass_equals_the_separate_one() {
+        let (mut p, r, nb, _) = fixture(25, 0.2);
+        // A few dummies, which the minimum skips and the gradient continues hydrostatically.
+        for i in (0..p.len()).step_by(7) {
+            p.kind[i] = Kind::Dummy;
+        }
+        let phi: Vec<Real> = p
+            .pos
+            .iter()
+            .map(|q| 1e3 * (q.x * 40.0).sin() + 5e2 * q.y)
+            .collect();
+        let head = Vector::new(0.0, -9810.0);
+        let dummies = Some((&p.kind[..], head));
+        let off = local_minimum(&nb, &phi, &p.kind);
+        let given = gradient_offset(&nb, &r, &p.pos, &phi, dummies, Offset::Given(&off));
+        let inline = gradient_offset(
+            &nb,
+            &r,
+            &p.pos,
+            &phi,
+            dummies,
+            Offset::LocalMinimum(&p.kind),
+        );
+        let zero = gradient_offset(&nb, &r, &p.pos, &phi, dummies, Offset::Zero);
+        for i in 0..p.len() {
+            assert_eq!(given[i].x.to_bits(), inline[i].x.to_bits(), "x at {i}");
+            assert_eq!(given[i].y.to_bits(), inline[i].y.to_bits(), "y at {i}");
+        }
+        assert!((0..p.len()).any(|i| (zero[i] - inline[i]).norm() > 1.0));
     }
 
     #[test]

@@ -379,17 +379,10 @@ impl Stepper {
 
         // 7. Pressure-gradient correction at r*.
         let offset = match self.gradient {
-            GradientForm::Conservative => None,
-            GradientForm::LocalMinimum => Some(operators::local_minimum(nb, &p.p, &p.kind)),
+            GradientForm::Conservative => operators::Offset::Zero,
+            GradientForm::LocalMinimum => operators::Offset::LocalMinimum(&p.kind),
         };
-        let grad = operators::gradient_offset(
-            nb,
-            &r,
-            &p.pos,
-            &p.p,
-            Some((&p.kind, head)),
-            offset.as_deref(),
-        );
+        let grad = operators::gradient_offset(nb, &r, &p.pos, &p.p, Some((&p.kind, head)), offset);
         bodies.pressure_solved(p, dt);
         lap(&mut self.timings.operators);
         let c = dt / rho;

@@ -466,14 +466,13 @@ mod tests {
             .filter(|&i| p.kind[i] == Kind::Fluid)
             .collect();
         let grad_error = |head: Vector| {
-            let off = crate::operators::local_minimum(&nb, &exact, &p.kind);
             let gr = crate::operators::gradient_offset(
                 &nb,
                 &r,
                 &p.pos,
                 &exact,
                 Some((&p.kind, head)),
-                Some(&off),
+                crate::operators::Offset::LocalMinimum(&p.kind),
             );
             fluid
                 .iter()
