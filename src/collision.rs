@@ -39,50 +39,66 @@ pub struct Collision {
 
 impl Collision {
     /// Applies the correction to fluid particles; returns the number of colliding pairs seen.
-    pub fn apply(&self, p: &mut Particles, nb: &Neighbors, dt: Real) -> usize {
+    /// `du` holds each particle's correction between the two passes; it is kept by the caller
+    /// from step to step (3 MB at 125 000 particles, fresh pages every step if allocated).
+    pub fn apply(
+        &self,
+        p: &mut Particles,
+        nb: &Neighbors,
+        dt: Real,
+        du: &mut Vec<(Vector, u32)>,
+    ) -> usize {
         if self.distance <= 0.0 {
             return 0;
         }
         let dc2 = self.distance * self.distance;
         let dw2 = self.wall_distance * self.wall_distance;
+        // Most pairs are farther apart than both distances: tested first, before the kind.
+        let beyond2 = dc2.max(dw2);
         let e = self.restitution;
         let (pos, vel, kind) = (&p.pos, &p.vel, &p.kind);
-        let du: Vec<(Vector, usize)> = (0..p.len())
-            .into_par_iter()
+        du.resize(p.len(), (Vector::ZERO, 0));
+        du.par_iter_mut()
             .with_min_len(1024)
-            .map(|i| {
+            .enumerate()
+            .for_each(|(i, out)| {
                 let mut d = Vector::ZERO;
                 let mut hits = 0;
-                if kind[i] != Kind::Fluid {
-                    return (d, 0);
-                }
-                for k in nb.range(i) {
-                    let j = nb.j[k] as usize;
-                    let r = pos[j] - pos[i];
-                    let r2 = r.norm2();
-                    let fluid = kind[j] == Kind::Fluid;
-                    if r2 >= if fluid { dc2 } else { dw2 } || r2 == 0.0 {
-                        continue;
+                if kind[i] == Kind::Fluid {
+                    for k in nb.range(i) {
+                        let j = nb.j[k] as usize;
+                        let r = pos[j] - pos[i];
+                        let r2 = r.norm2();
+                        if r2 >= beyond2 || r2 == 0.0 {
+                            continue;
+                        }
+                        let fluid = kind[j] == Kind::Fluid;
+                        if r2 >= if fluid { dc2 } else { dw2 } {
+                            continue;
+                        }
+                        let n = (1.0 / r2.sqrt()) * r;
+                        let vn = (vel[i] - vel[j]).dot(n);
+                        if vn > 0.0 {
+                            let share = if fluid { 0.5 } else { 1.0 };
+                            d -= (share * (1.0 + e) * vn) * n;
+                            hits += 1;
+                        }
                     }
-                    let n = (1.0 / r2.sqrt()) * r;
-                    let vn = (vel[i] - vel[j]).dot(n);
-                    if vn > 0.0 {
-                        let share = if fluid { 0.5 } else { 1.0 };
-                        d -= (share * (1.0 + e) * vn) * n;
-                        hits += 1;
-                    }
                 }
-                (d, hits)
+                *out = (d, hits);
+            });
+        p.vel
+            .par_iter_mut()
+            .zip(p.pos.par_iter_mut())
+            .zip(du.par_iter())
+            .with_min_len(1024)
+            .map(|((u, x), &(d, h))| {
+                if h > 0 {
+                    *u += d;
+                    *x += dt * d;
+                }
+                h as usize
             })
-            .collect();
-        let mut hits = 0;
-        for (i, (d, h)) in du.into_iter().enumerate() {
-            if h > 0 {
-                p.vel[i] += d;
-                p.pos[i] += dt * d;
-                hits += h;
-            }
-        }
-        hits
+            .sum()
     }
 }

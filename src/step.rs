@@ -132,6 +132,8 @@ pub struct Stepper {
     clamp: bool,
     gradient: GradientForm,
     collision: Collision,
+    /// The collision model's per-particle corrections, kept from step to step.
+    collision_du: Vec<(Vector, u32)>,
     reorder_every: usize,
     /// Accumulated phase timings.
     pub timings: Timings,
@@ -227,6 +229,7 @@ impl Stepper {
                 wall_distance: case.collision.wall_distance * l0,
                 restitution: case.collision.restitution,
             },
+            collision_du: Vec::new(),
             reorder_every: case.neighbors.reorder_every,
             timings: Timings::default(),
             steps: 0,
@@ -399,7 +402,8 @@ impl Stepper {
                 }
             });
         // 8. Collisions.
-        self.collision.apply(p, &self.nb, dt);
+        self.collision
+            .apply(p, &self.nb, dt, &mut self.collision_du);
         lap(&mut self.timings.rest);
         self.steps += 1;
         self.ppe_iterations_total += st.iterations as u64;
