@@ -40,6 +40,10 @@ pub struct Neighbors {
     /// W(|r_j − r_i|) with radius r_e,lap (Laplacian); empty when r_e,lap = r_e, where it would
     /// repeat `w` (read it through [`Neighbors::wl`]).
     pub wl: Vec<Real>,
+    /// For each particle, its pairs whose neighbour is not a dummy particle and whose Laplacian
+    /// weight is not zero: the neighbours that enter its row of the pressure equation
+    /// (`pressure::assemble`); length N.
+    pub entering: Vec<u32>,
     /// Room for pairs of each chunk of [`CHUNK`] particles.
     room: Vec<usize>,
     /// Number of pairs.
@@ -277,10 +281,12 @@ fn build_lists(
     } else {
         Vec::new()
     };
+    let skind: Vec<Kind> = grid.sorted.par_iter().map(|&j| kind[j as usize]).collect();
     let lists = Lists {
         grid: &grid,
         spos: &spos,
         svel: &svel,
+        skind: &skind,
         pos,
         vel,
         kind,
@@ -328,6 +334,7 @@ struct Lists<'a> {
     grid: &'a CellGrid,
     spos: &'a [Vector],
     svel: &'a [Vector],
+    skind: &'a [Kind],
     pos: &'a [Vector],
     vel: &'a [Vector],
     kind: &'a [Kind],
@@ -368,6 +375,7 @@ impl Lists<'_> {
         nb.offsets.resize(n + 1, 0);
         nb.offsets[n] = total;
         nb.ends.resize(n, 0);
+        nb.entering.resize(n, 0);
         // `resize` keeps the old contents and fills only what grows: every entry read is
         // overwritten.
         nb.j.resize(total, 0);
@@ -378,6 +386,7 @@ impl Lists<'_> {
         {
             let (mut js, mut ws, mut wls) = (&mut nb.j[..], &mut nb.w[..], &mut nb.wl[..]);
             let (mut starts, mut ends) = (&mut nb.offsets[..n], &mut nb.ends[..]);
+            let mut entering = &mut nb.entering[..];
             let mut sums = sums;
             let mut base = 0;
             for (c, &room) in nb.room.iter().enumerate() {
@@ -388,6 +397,7 @@ impl Lists<'_> {
                     std::mem::take(&mut wls).split_at_mut(if same_radius { 0 } else { room });
                 let (e, re) = std::mem::take(&mut starts).split_at_mut(last - first);
                 let (f, rf) = std::mem::take(&mut ends).split_at_mut(last - first);
+                let (g, rg) = std::mem::take(&mut entering).split_at_mut(last - first);
                 let piece_sums = sums.take().map(|(sn, sf, sd)| {
                     let (n0, n1) = sn.split_at_mut(last - first);
                     let (f0, f1) = sf.split_at_mut(last - first);
@@ -395,53 +405,62 @@ impl Lists<'_> {
                     sums = Some((n1, f1, d1));
                     (n0, f0, d0)
                 });
-                pieces.push((first..last, base, (a, b, d), (e, f), piece_sums));
-                (js, ws, wls, starts, ends) = (ra, rb, rd, re, rf);
+                pieces.push((first..last, base, (a, b, d), (e, f, g), piece_sums));
+                (js, ws, wls, starts, ends, entering) = (ra, rb, rd, re, rf, rg);
                 base += room;
             }
         }
         let written: Option<usize> = pieces
             .into_par_iter()
-            .map(|(range, base, (js, ws, wls), (starts, ends), mut out)| {
-                let first = range.start;
-                let room = js.len();
-                let mut k = 0;
-                let mut fits = true;
-                for i in range {
-                    let o = i - first;
-                    starts[o] = base + k;
-                    let mut acc = PairSums::default();
-                    if self.kind[i] != Kind::Dummy {
-                        let (pi, ui) = (self.pos[i], self.vel[i]);
-                        self.grid.for_each_near(pi, self.spos, |s, j, pj| {
-                            let d = pj - pi;
-                            let d2 = d.norm2();
-                            if self.keep(d2) {
-                                if k == room {
-                                    fits = false;
-                                    return;
+            .map(
+                |(range, base, (js, ws, wls), (starts, ends, entering), mut out)| {
+                    let first = range.start;
+                    let room = js.len();
+                    let mut k = 0;
+                    let mut fits = true;
+                    for i in range {
+                        let o = i - first;
+                        starts[o] = base + k;
+                        let mut acc = PairSums::default();
+                        let mut enter = 0;
+                        if self.kind[i] != Kind::Dummy {
+                            let (pi, ui) = (self.pos[i], self.vel[i]);
+                            self.grid.for_each_near(pi, self.spos, |s, j, pj| {
+                                let d = pj - pi;
+                                let d2 = d.norm2();
+                                if self.keep(d2) {
+                                    if k == room {
+                                        fits = false;
+                                        return;
+                                    }
+                                    let r = d2.sqrt();
+                                    let w = weight(r, self.re);
+                                    js[k] = j;
+                                    ws[k] = w;
+                                    let wl = if same_radius {
+                                        w
+                                    } else {
+                                        let wl = weight(r, self.rel);
+                                        wls[k] = wl;
+                                        wl
+                                    };
+                                    enter += (wl != 0.0 && self.skind[s] != Kind::Dummy) as u32;
+                                    if out.is_some() {
+                                        acc.add(w, d, d2, r, self.svel[s] - ui);
+                                    }
+                                    k += 1;
                                 }
-                                let r = d2.sqrt();
-                                let w = weight(r, self.re);
-                                js[k] = j;
-                                ws[k] = w;
-                                if !same_radius {
-                                    wls[k] = weight(r, self.rel);
-                                }
-                                if out.is_some() {
-                                    acc.add(w, d, d2, r, self.svel[s] - ui);
-                                }
-                                k += 1;
-                            }
-                        });
+                            });
+                        }
+                        ends[o] = base + k;
+                        entering[o] = enter;
+                        if let Some((sn, sf, sd)) = out.as_mut() {
+                            (sn[o], sf[o], sd[o]) = acc.finish(self.coef);
+                        }
                     }
-                    ends[o] = base + k;
-                    if let Some((sn, sf, sd)) = out.as_mut() {
-                        (sn[o], sf[o], sd[o]) = acc.finish(self.coef);
-                    }
-                }
-                fits.then_some(k)
-            })
+                    fits.then_some(k)
+                },
+            )
             .sum();
         match written {
             Some(pairs) => {

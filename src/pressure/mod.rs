@@ -61,6 +61,9 @@ pub struct PressureSystem {
     /// Per row: strictly diagonally dominant (see [`anchored_rows`]), found while the row is
     /// written.
     anchored: Vec<bool>,
+    /// Per particle: its entering neighbours that are Dirichlet particles (kept from step to
+    /// step for the row lengths of [`assemble`]).
+    dirichlet_neighbors: Vec<u32>,
     /// The number of entries from which `narrow` is written ([`csr::NARROW_MIN_ENTRIES`]).
     pub narrow_from: usize,
 }
@@ -87,6 +90,7 @@ impl Default for PressureSystem {
             particle_of: Vec::new(),
             pinned: 0,
             anchored: Vec::new(),
+            dirichlet_neighbors: Vec::new(),
             narrow_from: csr::NARROW_MIN_ENTRIES,
         }
     }
@@ -119,6 +123,7 @@ pub fn assemble(
         particle_of,
         pinned,
         anchored,
+        dirichlet_neighbors,
         narrow_from,
     } = sys;
     unknown_of.resize(np, 0);
@@ -153,24 +158,45 @@ pub fn assemble(
     let wl = nb.wl();
     // A dummy neighbour whose hydrostatic continuation P_i + ρ g·r_ij is non-negative.
     let wet = |pi: Real, h: Real| pi + h >= 0.0;
-    // Pass 1: row lengths (the diagonal plus the unknown neighbours), in parallel.
+    // Pass 1: row lengths. A free row holds its diagonal and its entering neighbours that
+    // are free; the neighbour build counted the entering ones (`Neighbors::entering`), and the
+    // Dirichlet ones among them are found from the Dirichlet particles' own lists: a pair
+    // between two particles that are not dummies is in both lists, with the same weight. That
+    // reads a few thousand lists (the free surface, the dry walls) where counting in every row
+    // read all 1.6 million pairs of a 125 000-particle step (2.4–3.3 ms, BENCHMARKS.md).
+    dirichlet_neighbors.clear();
+    dirichlet_neighbors.resize(np, 0);
+    for (j, _) in dirichlet.iter().enumerate().filter(|(_, d)| **d) {
+        for k in nb.range(j) {
+            if single(wl[k]) != 0.0 {
+                dirichlet_neighbors[nb.j[k] as usize] += 1;
+            }
+        }
+    }
+    let dirichlet_neighbors = &*dirichlet_neighbors;
     let lens: Vec<usize> = particle_of
         .par_iter()
         .with_min_len(1024)
         .map(|&ip| {
             let i = ip as usize;
-            if !free(i) {
-                return 1;
+            if free(i) {
+                1 + (nb.entering[i] - dirichlet_neighbors[i]) as usize
+            } else {
+                1
             }
-            1 + nb
-                .range(i)
-                .filter(|&k| {
-                    let j = nb.j[k] as usize;
-                    enters(j, single(wl[k])) && free(j)
-                })
-                .count()
         })
         .collect();
+    debug_assert!(particle_of.iter().zip(&lens).all(|(&ip, &len)| {
+        let i = ip as usize;
+        len == if free(i) {
+            1 + nb
+                .range(i)
+                .filter(|&k| enters(nb.j[k] as usize, single(wl[k])) && free(nb.j[k] as usize))
+                .count()
+        } else {
+            1
+        }
+    }));
     m.nrows = n;
     m.ncols = n;
     csr::row_offsets(&lens, &mut m.indptr);
