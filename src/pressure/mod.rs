@@ -64,6 +64,8 @@ pub struct PressureSystem {
     /// Per particle: its entering neighbours that are Dirichlet particles (kept from step to
     /// step for the row lengths of [`assemble`]).
     dirichlet_neighbors: Vec<u32>,
+    /// The particle kinds `unknown_of` and `particle_of` were numbered for.
+    numbered_kinds: Vec<Kind>,
     /// The number of entries from which `narrow` is written ([`csr::NARROW_MIN_ENTRIES`]).
     pub narrow_from: usize,
 }
@@ -91,6 +93,7 @@ impl Default for PressureSystem {
             pinned: 0,
             anchored: Vec::new(),
             dirichlet_neighbors: Vec::new(),
+            numbered_kinds: Vec::new(),
             narrow_from: csr::NARROW_MIN_ENTRIES,
         }
     }
@@ -124,24 +127,32 @@ pub fn assemble(
         pinned,
         anchored,
         dirichlet_neighbors,
+        numbered_kinds,
         narrow_from,
     } = sys;
-    unknown_of.resize(np, 0);
-    particle_of.clear();
-    let mut next = 0u32;
-    for (u, k) in unknown_of.iter_mut().zip(kind) {
-        *u = if *k == Kind::Dummy {
-            NOT_UNKNOWN
-        } else {
-            let u = next;
-            next += 1;
-            u
-        };
-    }
-    particle_of.resize(next as usize, 0);
-    for (i, &u) in unknown_of.iter().enumerate() {
-        if u != NOT_UNKNOWN {
-            particle_of[u as usize] = i as u32;
+    // The unknowns are the particles that are not dummies, numbered in particle order: the
+    // numbering changes only when the particles are reordered, so it is kept while the kinds
+    // are those it was made for.
+    if numbered_kinds.as_slice() != kind {
+        numbered_kinds.clear();
+        numbered_kinds.extend_from_slice(kind);
+        unknown_of.resize(np, 0);
+        particle_of.clear();
+        let mut next = 0u32;
+        for (u, k) in unknown_of.iter_mut().zip(kind) {
+            *u = if *k == Kind::Dummy {
+                NOT_UNKNOWN
+            } else {
+                let u = next;
+                next += 1;
+                u
+            };
+        }
+        particle_of.resize(next as usize, 0);
+        for (i, &u) in unknown_of.iter().enumerate() {
+            if u != NOT_UNKNOWN {
+                particle_of[u as usize] = i as u32;
+            }
         }
     }
     let (unknown_of, particle_of) = (&*unknown_of, &*particle_of);
@@ -624,8 +635,9 @@ mod tests {
 
     #[test]
     fn systems_assembled_into_kept_arrays_equal_fresh_ones() {
-        // Water in a larger tank, then a smaller one, then the larger again, into the same
-        // system: stale rows, entries or right-hand sides must never show. The top rows are
+        // Water in a larger tank, then a smaller one, then the larger again, then its particles
+        // in reverse order (as many particles, their kinds reordered), into the same system:
+        // stale rows, entries, right-hand sides or numbering must never show. The top rows are
         // Dirichlet, the source varies, and some dummies are dry (previous pressure 0).
         use crate::boundary;
         use crate::particles::Particles;
@@ -636,10 +648,19 @@ mod tests {
             narrow_from: 0,
             ..PressureSystem::default()
         };
-        for (w, h) in [(0.3, 0.2), (0.12, 0.08), (0.3, 0.2)] {
+        for (w, h, reversed) in [
+            (0.3, 0.2, false),
+            (0.12, 0.08, false),
+            (0.3, 0.2, false),
+            (0.3, 0.2, true),
+        ] {
             let mut p = Particles::default();
             boundary::add_block(&mut p, l0, [0.0, w], [0.0, h], |_| false);
             boundary::add_tank(&mut p, l0, r.re, w, h + 0.05);
+            if reversed {
+                let order: Vec<u32> = (0..p.len() as u32).rev().collect();
+                p.permute(&order);
+            }
             let nb = crate::neighbors::build(&p, &r).unwrap();
             let dirichlet: Vec<bool> = p.pos.iter().map(|q| q.y > h - l0).collect();
             let source: Vec<Real> = p.pos.iter().map(|q| (37.0 * q.x).sin() * 1e5).collect();
