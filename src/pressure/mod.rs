@@ -41,6 +41,12 @@ use rayon::prelude::*;
 /// Marks a particle that is not an unknown of the PPE.
 pub const NOT_UNKNOWN: u32 = u32::MAX;
 
+/// The column code of a Dirichlet neighbour in [`assemble`]: it adds to the diagonal only.
+const DIRICHLET_COLUMN: u32 = u32::MAX - 1;
+/// The column code of a dummy neighbour in [`assemble`]: wet, it adds to the right-hand side;
+/// dry, to the diagonal.
+const DUMMY_COLUMN: u32 = u32::MAX - 2;
+
 /// The assembled PPE.
 #[derive(Debug)]
 pub struct PressureSystem {
@@ -66,6 +72,9 @@ pub struct PressureSystem {
     dirichlet_neighbors: Vec<u32>,
     /// The particle kinds `unknown_of` and `particle_of` were numbered for.
     numbered_kinds: Vec<Kind>,
+    /// Per particle: its column in the rows of its neighbours, [`DIRICHLET_COLUMN`] or
+    /// [`DUMMY_COLUMN`] (kept from step to step, see [`assemble`]).
+    column: Vec<u32>,
     /// The number of entries from which `narrow` is written ([`csr::NARROW_MIN_ENTRIES`]).
     pub narrow_from: usize,
 }
@@ -94,6 +103,7 @@ impl Default for PressureSystem {
             anchored: Vec::new(),
             dirichlet_neighbors: Vec::new(),
             numbered_kinds: Vec::new(),
+            column: Vec::new(),
             narrow_from: csr::NARROW_MIN_ENTRIES,
         }
     }
@@ -128,6 +138,7 @@ pub fn assemble(
         anchored,
         dirichlet_neighbors,
         numbered_kinds,
+        column,
         narrow_from,
     } = sys;
     // The unknowns are the particles that are not dummies, numbered in particle order: the
@@ -255,6 +266,23 @@ pub fn assemble(
             first = last;
         }
     }
+    // Each particle's part in the rows of its neighbours, read once per pair: its column (its
+    // unknown), or that it is a Dirichlet particle (a zero-pressure neighbour) or a dummy.
+    column.resize(np, 0);
+    column
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(4096)
+        .for_each(|(j, c)| {
+            *c = if kind[j] == Kind::Dummy {
+                DUMMY_COLUMN
+            } else if dirichlet[j] {
+                DIRICHLET_COLUMN
+            } else {
+                unknown_of[j]
+            }
+        });
+    let column = &*column;
     let indptr = &m.indptr;
     pieces
         .into_par_iter()
@@ -280,22 +308,26 @@ pub fn assemble(
                 for k in nb.range(i) {
                     let j = nb.j[k] as usize;
                     let w = single(wl[k]);
-                    if w != 0.0 && kind[j] == Kind::Dummy {
-                        // A wet dummy: W_ij (P_i − P_j) = −W_ij ρ g·r_ij moves to the right; a dry
-                        // one is a zero-pressure neighbour.
-                        let h = head.dot(nb.d(pos, i, k));
-                        if wet(p_prev[i], h) {
-                            dummies += w * h;
-                        } else {
-                            diag += w;
+                    let code = column[j];
+                    if code == DUMMY_COLUMN {
+                        if w != 0.0 {
+                            // A wet dummy: W_ij (P_i − P_j) = −W_ij ρ g·r_ij moves to the right;
+                            // a dry one is a zero-pressure neighbour.
+                            let h = head.dot(nb.d(pos, i, k));
+                            if wet(p_prev[i], h) {
+                                dummies += w * h;
+                            } else {
+                                diag += w;
+                            }
                         }
+                        continue;
                     }
-                    if !enters(j, w) {
+                    if w == 0.0 {
                         continue;
                     }
                     diag += w;
-                    if free(j) {
-                        cols[at + len] = unknown_of[j];
+                    if code != DIRICHLET_COLUMN {
+                        cols[at + len] = code;
                         vals[at + len] = -w;
                         if with_narrow {
                             nvals[at + len] = -w as f32;
