@@ -673,56 +673,81 @@ mod tests {
         // Dirichlet, the source varies, and some dummies are dry (previous pressure 0).
         use crate::boundary;
         use crate::particles::Particles;
+        // With the Laplacian's radius equal to r_e and smaller (some pairs then have a zero
+        // Laplacian weight and stay out of the rows).
         let (l0, head) = (0.01, Vector::new(0.0, -9800.0));
-        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
-        // The narrow copy written at any size here.
-        let mut kept = PressureSystem {
-            narrow_from: 0,
-            ..PressureSystem::default()
-        };
-        for (w, h, reversed) in [
-            (0.3, 0.2, false),
-            (0.12, 0.08, false),
-            (0.3, 0.2, false),
-            (0.3, 0.2, true),
+        for r in [
+            Reference::new(l0, 2.1 * l0, 2.1 * l0),
+            Reference::new(l0, 2.1 * l0, 1.6 * l0),
         ] {
-            let mut p = Particles::default();
-            boundary::add_block(&mut p, l0, [0.0, w], [0.0, h], |_| false);
-            boundary::add_tank(&mut p, l0, r.re, w, h + 0.05);
-            if reversed {
-                let order: Vec<u32> = (0..p.len() as u32).rev().collect();
-                p.permute(&order);
-            }
-            let nb = crate::neighbors::build(&p, &r).unwrap();
-            let dirichlet: Vec<bool> = p.pos.iter().map(|q| q.y > h - l0).collect();
-            let source: Vec<Real> = p.pos.iter().map(|q| (37.0 * q.x).sin() * 1e5).collect();
-            let p_prev: Vec<Real> = p.pos.iter().map(|q| 9800.0 * (h - 0.03 - q.y)).collect();
-            let args = (&p.kind, &dirichlet, &nb, &p.pos, &r, &source, head, &p_prev);
-            assemble(
-                args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7, &mut kept,
-            );
-            let mut fresh = PressureSystem {
-                narrow_from: usize::MAX,
+            // The narrow copy written at any size here.
+            let mut kept = PressureSystem {
+                narrow_from: 0,
                 ..PressureSystem::default()
             };
-            assemble(
-                args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7, &mut fresh,
-            );
-            assert_eq!(kept.matrix.nrows, fresh.matrix.nrows);
-            assert_eq!(kept.matrix.indptr, fresh.matrix.indptr);
-            assert_eq!(kept.matrix.indices, fresh.matrix.indices);
-            assert_eq!(kept.matrix.values, fresh.matrix.values);
-            assert_eq!(kept.rhs, fresh.rhs);
-            assert_eq!(kept.unknown_of, fresh.unknown_of);
-            assert_eq!(kept.particle_of, fresh.particle_of);
-            assert_eq!(kept.pinned, fresh.pinned);
-            // The dominant rows found while writing are those of the definition (no group
-            // was pinned, so the matrix is as written).
-            assert_eq!(kept.pinned, 0);
-            assert_eq!(kept.anchored, anchored_rows(&kept.matrix));
-            assert!(kept.narrow.is_copy_of(&kept.matrix));
-            assert!(fresh.narrow.is_empty());
-            assert!(kept.anchored.iter().any(|&a| a) && kept.anchored.iter().any(|&a| !a));
+            for (w, h, reversed) in [
+                (0.3, 0.2, false),
+                (0.12, 0.08, false),
+                (0.3, 0.2, false),
+                (0.3, 0.2, true),
+            ] {
+                let mut p = Particles::default();
+                boundary::add_block(&mut p, l0, [0.0, w], [0.0, h], |_| false);
+                boundary::add_tank(&mut p, l0, r.re, w, h + 0.05);
+                if reversed {
+                    let order: Vec<u32> = (0..p.len() as u32).rev().collect();
+                    p.permute(&order);
+                }
+                let nb = crate::neighbors::build(&p, &r).unwrap();
+                let dirichlet: Vec<bool> = p.pos.iter().map(|q| q.y > h - l0).collect();
+                let source: Vec<Real> = p.pos.iter().map(|q| (37.0 * q.x).sin() * 1e5).collect();
+                let p_prev: Vec<Real> = p.pos.iter().map(|q| 9800.0 * (h - 0.03 - q.y)).collect();
+                let args = (&p.kind, &dirichlet, &nb, &p.pos, &r, &source, head, &p_prev);
+                assemble(
+                    args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7, &mut kept,
+                );
+                let mut fresh = PressureSystem {
+                    narrow_from: usize::MAX,
+                    ..PressureSystem::default()
+                };
+                assemble(
+                    args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7, &mut fresh,
+                );
+                // Each row: its diagonal and its free neighbours that are fluid or wall particles
+                // with a non-zero Laplacian weight (counted here from the row's pairs).
+                let wl = nb.wl();
+                for (row, &i) in kept.particle_of.iter().enumerate() {
+                    let i = i as usize;
+                    let want = if dirichlet[i] {
+                        1
+                    } else {
+                        1 + nb
+                            .range(i)
+                            .filter(|&k| {
+                                let j = nb.j[k] as usize;
+                                single(wl[k]) != 0.0 && p.kind[j] != Kind::Dummy && !dirichlet[j]
+                            })
+                            .count()
+                    };
+                    let (lo, hi) = (kept.matrix.indptr[row], kept.matrix.indptr[row + 1]);
+                    assert_eq!(hi - lo, want, "row {row}");
+                }
+                assert_eq!(kept.matrix.nrows, fresh.matrix.nrows);
+                assert_eq!(kept.matrix.indptr, fresh.matrix.indptr);
+                assert_eq!(kept.matrix.indices, fresh.matrix.indices);
+                assert_eq!(kept.matrix.values, fresh.matrix.values);
+                assert_eq!(kept.rhs, fresh.rhs);
+                assert_eq!(kept.unknown_of, fresh.unknown_of);
+                assert_eq!(kept.particle_of, fresh.particle_of);
+                assert_eq!(kept.pinned, fresh.pinned);
+                // The dominant rows found while writing are those of the definition (no group
+                // was pinned, so the matrix is as written).
+                assert_eq!(kept.pinned, 0);
+                assert_eq!(kept.anchored, anchored_rows(&kept.matrix));
+                assert!(kept.narrow.is_copy_of(&kept.matrix));
+                assert!(fresh.narrow.is_empty());
+                assert!(kept.anchored.iter().any(|&a| a) && kept.anchored.iter().any(|&a| !a));
+            }
         }
     }
 }
