@@ -258,8 +258,8 @@ type SumsOut<'a> = (&'a mut [Real], &'a mut [Vector], &'a mut [Real]);
 /// The lists are written in one pass over the candidates, each chunk of particles into the
 /// room the last build left it. Only on the first build, after the number of particles
 /// changed, or when a chunk outgrew its room, are the pairs of each chunk counted first (a
-/// second test of every candidate: 3.4–4.4 ms of the 11–12 ms of a 125 000-particle build,
-/// BENCHMARKS.md) and the room laid out anew.
+/// second test of every candidate, 3.4–4.5 ms of a 125 000-particle build that took 11–16 ms
+/// with it, BENCHMARKS.md) and the room laid out anew.
 fn build_lists(
     particles: &Particles,
     reference: &Reference,
