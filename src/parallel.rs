@@ -10,6 +10,15 @@
 //! Measured on the mid-impact `wedge-tilt0` benchmark (BENCHMARKS.md): the PPE solve −10 to
 //! −20 ms per step. Results do not change: every reduction is ordered by row chunks, not by
 //! threads.
+//!
+//! Inside the step the other workers are kept awake ([`keep_awake`]): an idle rayon worker
+//! goes to sleep after a few dozen empty searches for work (tens of microseconds), and the
+//! next parallel loop then wakes it by a system call, which on a virtual machine costs tens of
+//! microseconds more on both sides. A step has several hundred loops separated by short
+//! serial stretches, so without the helpers the workers sleep and are woken hundreds of times
+//! per step.
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Particles per rayon task in the loops between steps that stream over all particles (the
 /// time step's speed scan, the health check, keeping particles inside the tank and outside
@@ -18,7 +27,103 @@
 pub const PARTICLES_PER_TASK: usize = 4096;
 
 /// Runs `f` on a worker thread of the current rayon pool (on the calling thread if it is
-/// already one) and returns its result.
+/// already one) and returns its result, with the pool's other workers kept awake
+/// ([`keep_awake`]) until `f` returns.
 pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    rayon::scope(|_| f())
+    let helpers = rayon::current_num_threads().saturating_sub(1);
+    let done = AtomicBool::new(false);
+    rayon::scope(|s| {
+        for _ in 0..helpers {
+            let done = &done;
+            s.spawn(move |s| keep_awake(s, done));
+        }
+        let r = f();
+        done.store(true, Ordering::Release);
+        r
+    })
+}
+
+/// Consecutive empty searches for work after which [`keep_awake`] hands its thread back.
+const IDLE_SEARCHES: usize = 64;
+
+/// Looks for work as an idle worker does (stealing and running any it finds) until
+/// [`IDLE_SEARCHES`] searches in a row found none, then, unless `done` is set, spawns itself
+/// again and returns. The worker that runs it is busy and so does not fall asleep, and when
+/// it returns to rayon's own loop it finds the new copy in its local queue, or another idle
+/// worker steals it. Returning after a bounded time matters: a worker may run this while it
+/// waits for a job of its own further down its stack, and rayon checks for that job only
+/// between the jobs it runs. Which worker runs what does not change any result.
+fn keep_awake<'s>(s: &rayon::Scope<'s>, done: &'s AtomicBool) {
+    let mut idle = 0;
+    while idle < IDLE_SEARCHES {
+        if done.load(Ordering::Acquire) {
+            return;
+        }
+        if rayon::yield_now() == Some(rayon::Yield::Executed) {
+            idle = 0;
+        } else {
+            idle += 1;
+            std::hint::spin_loop();
+        }
+    }
+    if !done.load(Ordering::Acquire) {
+        s.spawn(move |s| keep_awake(s, done));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rayon::prelude::*;
+
+    /// Nested parallel work under [`on_workers`], with serial stretches between the loops (where
+    /// the helpers have nothing to steal), on pools of several sizes: every run ends, with
+    /// the sums of a plain serial loop. A run that hung would miss the deadline.
+    #[test]
+    fn on_workers_ends_and_gives_the_serial_results_on_any_pool() {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for threads in [1, 2, 3, 5] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                for round in 0..20u64 {
+                    let got = pool.install(|| {
+                        on_workers(|| {
+                            let mut total = 0u64;
+                            for pass in 0..5u64 {
+                                total += (0..20_000u32)
+                                    .into_par_iter()
+                                    .with_min_len(100)
+                                    .map(|i| {
+                                        let i = u64::from(i);
+                                        let (a, b) = rayon::join(
+                                            || (i * pass + round) % 7,
+                                            || (i ^ pass) % 11,
+                                        );
+                                        a + b
+                                    })
+                                    .sum::<u64>();
+                                // A serial stretch longer than a helper's idle searches.
+                                std::thread::sleep(std::time::Duration::from_micros(200));
+                            }
+                            total
+                        })
+                    });
+                    let want: u64 = (0..5u64)
+                        .map(|pass| {
+                            (0..20_000u64)
+                                .map(|i| (i * pass + round) % 7 + (i ^ pass) % 11)
+                                .sum::<u64>()
+                        })
+                        .sum();
+                    assert_eq!(got, want, "{threads} threads, round {round}");
+                }
+            }
+            tx.send(()).unwrap();
+        });
+        rx.recv_timeout(std::time::Duration::from_secs(120))
+            .expect("on_workers did not return within 120 s");
+    }
 }
