@@ -234,20 +234,27 @@ pub type DensityAsymmetryDivergence = (Vec<Real>, Vec<Vector>, Vec<Real>);
 /// writes a pair has its offset, distance and weight at hand; forming the sums there saves a
 /// second pass over the 1.6 million pairs of a 125 000-particle step (BENCHMARKS.md). The
 /// velocities are read from a copy in cell order, like the positions.
+///
+/// The sums are written into the arrays of `out`, resized to the number of particles (the
+/// caller keeps them from step to step: every entry is overwritten, so they are neither
+/// allocated nor cleared, which for 4 MB of fresh zeroed arrays took 0.5 ms of one thread per
+/// step, BENCHMARKS.md).
 pub fn build_into_with_sums(
     particles: &Particles,
     reference: &Reference,
     nb: &mut Neighbors,
-) -> Result<DensityAsymmetryDivergence, String> {
+    out: &mut DensityAsymmetryDivergence,
+) -> Result<(), String> {
     let n = particles.len();
-    let mut out = (vec![0.0; n], vec![Vector::ZERO; n], vec![0.0; n]);
+    out.0.resize(n, 0.0);
+    out.1.resize(n, Vector::ZERO);
+    out.2.resize(n, 0.0);
     build_lists(
         particles,
         reference,
         nb,
         Some((&mut out.0, &mut out.1, &mut out.2)),
-    )?;
-    Ok(out)
+    )
 }
 
 /// The output slices of [`build_into_with_sums`] (one chunk of particles, or all of them).
@@ -601,7 +608,14 @@ mod tests {
             Reference::new(0.01, 0.021, 0.03),
         ] {
             let mut nb = Neighbors::default();
-            let (n, f, div) = build_into_with_sums(&p, &r, &mut nb).unwrap();
+            // Output arrays of another length and with stale values: resized and overwritten.
+            let mut out = (
+                vec![7.0; 3],
+                vec![Vector::new(1.0, 2.0); 5000],
+                vec![-1.0; 10],
+            );
+            build_into_with_sums(&p, &r, &mut nb, &mut out).unwrap();
+            let (n, f, div) = out;
             let plain = build(&p, &r).unwrap();
             assert_eq!(
                 (&nb.offsets, &nb.j, &nb.w, &nb.wl),

@@ -18,6 +18,7 @@
 //! serial stretches, so without the helpers the workers sleep and are woken hundreds of times
 //! per step.
 
+use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Particles per rayon task in the loops between steps that stream over all particles (the
@@ -25,6 +26,28 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// the bodies, placing body particles): each particle costs a few nanoseconds there, so tasks
 /// must be large for the hand-over to pay.
 pub const PARTICLES_PER_TASK: usize = 4096;
+
+/// Elements per task of [`copy`]: 128 KB of `f64`.
+const COPY_CHUNK: usize = 16 * 1024;
+
+/// `dst` ← `src` for slices of the same length, in parallel chunks (a serial copy of a
+/// particle array, 1–2 MB at 125 000 particles, leaves the other workers idle for 0.1–0.3 ms).
+pub fn copy<T: Copy + Send + Sync>(src: &[T], dst: &mut [T]) {
+    assert_eq!(
+        src.len(),
+        dst.len(),
+        "copy between slices of different lengths"
+    );
+    dst.par_chunks_mut(COPY_CHUNK)
+        .zip(src.par_chunks(COPY_CHUNK))
+        .for_each(|(d, s)| d.copy_from_slice(s));
+}
+
+/// `dst` ← `src`, `dst` resized to the length of `src` ([`copy`] in parallel chunks).
+pub fn copy_to_vec<T: Copy + Send + Sync + Default>(src: &[T], dst: &mut Vec<T>) {
+    dst.resize(src.len(), T::default());
+    copy(src, dst);
+}
 
 /// Runs `f` on a worker thread of the current rayon pool (on the calling thread if it is
 /// already one) and returns its result, with the pool's other workers kept awake
@@ -74,7 +97,6 @@ fn keep_awake<'s>(s: &rayon::Scope<'s>, done: &'s AtomicBool) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rayon::prelude::*;
 
     /// Nested parallel work under [`on_workers`], with serial stretches between the loops (where
     /// the helpers have nothing to steal), on pools of several sizes: every run ends, with

@@ -34,6 +34,7 @@ use crate::kernel::Reference;
 use crate::math::{Real, Vector};
 use crate::neighbors::{self, Neighbors};
 use crate::operators;
+use crate::parallel;
 use crate::particles::{Kind, Particles};
 use crate::pressure::solver::{BiCgStab, Cg, PrecondKind, PressureSolver};
 use crate::pressure::{self, NOT_UNKNOWN};
@@ -134,6 +135,9 @@ pub struct Stepper {
     collision: Collision,
     /// The collision model's per-particle corrections, kept from step to step.
     collision_du: Vec<(Vector, u32)>,
+    /// The number density, asymmetry and divergence sums of the neighbour build, kept from
+    /// step to step (the density's array is swapped with the particles' own each step).
+    sums: neighbors::DensityAsymmetryDivergence,
     reorder_every: usize,
     /// Accumulated phase timings.
     pub timings: Timings,
@@ -230,6 +234,7 @@ impl Stepper {
                 restitution: case.collision.restitution,
             },
             collision_du: Vec::new(),
+            sums: Default::default(),
             reorder_every: case.neighbors.reorder_every,
             timings: Timings::default(),
             steps: 0,
@@ -290,14 +295,16 @@ impl Stepper {
         //    The number density, asymmetry and divergence of step 4 are summed in the same
         //    pass (`neighbors::build_into_with_sums`: the same sums as
         //    `operators::density_asymmetry_divergence` on the finished lists, to the bit).
-        let (n, f, div) = neighbors::build_into_with_sums(p, &r, &mut self.nb)?;
-        self.pos_star.clone_from(&p.pos);
+        neighbors::build_into_with_sums(p, &r, &mut self.nb, &mut self.sums)?;
+        parallel::copy_to_vec(&p.pos, &mut self.pos_star);
         let nb = &self.nb;
         lap(&mut self.timings.neighbors);
 
-        // 4. Number density, asymmetry, divergence at r* (formed above), free surface.
-        p.n = n;
-        p.surface = self.detector.detect(&r, p, nb, &f);
+        // 4. Number density, asymmetry, divergence at r* (formed above), free surface. The
+        //    particles take the new number density; their old array is the next build's.
+        std::mem::swap(&mut p.n, &mut self.sums.0);
+        let (f, div) = (&self.sums.1, &self.sums.2);
+        p.surface = self.detector.detect(&r, p, nb, f);
         let kind = &p.kind;
         let dirichlet: Vec<bool> = (0..p.len())
             .into_par_iter()

@@ -186,8 +186,10 @@ pub fn assemble(
     // between two particles that are not dummies is in both lists, with the same weight. That
     // reads a few thousand lists (the free surface, the dry walls) where counting in every row
     // read all 1.6 million pairs of a 125 000-particle step (2.4–3.3 ms, BENCHMARKS.md).
-    dirichlet_neighbors.clear();
     dirichlet_neighbors.resize(np, 0);
+    dirichlet_neighbors
+        .par_chunks_mut(16 * 1024)
+        .for_each(|c| c.fill(0));
     for (j, _) in dirichlet.iter().enumerate().filter(|(_, d)| **d) {
         for k in nb.range(j) {
             if single(wl[k]) != 0.0 {

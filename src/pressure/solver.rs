@@ -242,7 +242,7 @@ impl PressureSolver for Cg {
         }
         let mut rn = residual(op, b, x, r);
         let mut rz = m.apply_dot(r, z);
-        p.copy_from_slice(z);
+        crate::parallel::copy(z, p);
         let mut it = 0;
         // Each iteration: q = A p (with p·q), r ← r − α q, z = M⁻¹ r (with r·z), and then
         // x ← x + α p and p ← z + β p in one pass; on convergence x takes its last step alone.
