@@ -44,6 +44,10 @@ pub struct Neighbors {
     /// weight is not zero: the neighbours that enter its row of the pressure equation
     /// (`pressure::assemble`); length N.
     pub entering: Vec<u32>,
+    /// Of those, the ones whose neighbour has a higher index: the entries of the particle's
+    /// row in the upper triangle of the pressure matrix, whose unknowns are numbered in
+    /// particle order (`pressure::assemble`); length N.
+    pub entering_up: Vec<u32>,
     /// Room for pairs of each chunk of [`CHUNK`] particles.
     room: Vec<usize>,
     /// Number of pairs.
@@ -383,6 +387,7 @@ impl Lists<'_> {
         nb.offsets[n] = total;
         nb.ends.resize(n, 0);
         nb.entering.resize(n, 0);
+        nb.entering_up.resize(n, 0);
         // `resize` keeps the old contents and fills only what grows: every entry read is
         // overwritten.
         nb.j.resize(total, 0);
@@ -394,6 +399,7 @@ impl Lists<'_> {
             let (mut js, mut ws, mut wls) = (&mut nb.j[..], &mut nb.w[..], &mut nb.wl[..]);
             let (mut starts, mut ends) = (&mut nb.offsets[..n], &mut nb.ends[..]);
             let mut entering = &mut nb.entering[..];
+            let mut entering_up = &mut nb.entering_up[..];
             let mut sums = sums;
             let mut base = 0;
             for (c, &room) in nb.room.iter().enumerate() {
@@ -405,6 +411,7 @@ impl Lists<'_> {
                 let (e, re) = std::mem::take(&mut starts).split_at_mut(last - first);
                 let (f, rf) = std::mem::take(&mut ends).split_at_mut(last - first);
                 let (g, rg) = std::mem::take(&mut entering).split_at_mut(last - first);
+                let (h, rh) = std::mem::take(&mut entering_up).split_at_mut(last - first);
                 let piece_sums = sums.take().map(|(sn, sf, sd)| {
                     let (n0, n1) = sn.split_at_mut(last - first);
                     let (f0, f1) = sf.split_at_mut(last - first);
@@ -412,15 +419,15 @@ impl Lists<'_> {
                     sums = Some((n1, f1, d1));
                     (n0, f0, d0)
                 });
-                pieces.push((first..last, base, (a, b, d), (e, f, g), piece_sums));
-                (js, ws, wls, starts, ends, entering) = (ra, rb, rd, re, rf, rg);
+                pieces.push((first..last, base, (a, b, d), (e, f, g, h), piece_sums));
+                (js, ws, wls, starts, ends, entering, entering_up) = (ra, rb, rd, re, rf, rg, rh);
                 base += room;
             }
         }
         let written: Option<usize> = pieces
             .into_par_iter()
             .map(
-                |(range, base, (js, ws, wls), (starts, ends, entering), mut out)| {
+                |(range, base, (js, ws, wls), (starts, ends, entering, entering_up), mut out)| {
                     let first = range.start;
                     let room = js.len();
                     let mut k = 0;
@@ -429,7 +436,7 @@ impl Lists<'_> {
                         let o = i - first;
                         starts[o] = base + k;
                         let mut acc = PairSums::default();
-                        let mut enter = 0;
+                        let (mut enter, mut enter_up) = (0, 0);
                         if self.kind[i] != Kind::Dummy {
                             let (pi, ui) = (self.pos[i], self.vel[i]);
                             self.grid.for_each_near(pi, self.spos, |s, j, pj| {
@@ -451,7 +458,9 @@ impl Lists<'_> {
                                         wls[k] = wl;
                                         wl
                                     };
-                                    enter += (wl != 0.0 && self.skind[s] != Kind::Dummy) as u32;
+                                    let enters = wl != 0.0 && self.skind[s] != Kind::Dummy;
+                                    enter += enters as u32;
+                                    enter_up += (enters && j as usize > i) as u32;
                                     if out.is_some() {
                                         acc.add(w, d, d2, r, self.svel[s] - ui);
                                     }
@@ -461,6 +470,7 @@ impl Lists<'_> {
                         }
                         ends[o] = base + k;
                         entering[o] = enter;
+                        entering_up[o] = enter_up;
                         if let Some((sn, sf, sd)) = out.as_mut() {
                             (sn[o], sf[o], sd[o]) = acc.finish(self.coef);
                         }

@@ -144,151 +144,255 @@ impl Csr {
     }
 }
 
-/// The size from which the pressure matrix is also written as [`NarrowValues`] for CG's
-/// products: between the sizes where the narrow product was measured slower (1.56 million
-/// entries) and faster (6 million).
-pub const NARROW_MIN_ENTRIES: usize = 3_000_000;
+/// The number of entries from which the pressure system is also written as its
+/// [`UpperTriangle`] for CG's products. Measured (BENCHMARKS.md): at 1.56 million entries
+/// (the mid-impact wedge step, 121 698 unknowns) the matrix stays in cache and the product
+/// through the upper triangle is no faster, while writing it costs 3–4 ms per step; at 6
+/// million (the dam break at l0 = 0.0025 m) the PPE solve is 30–50 ms per step faster.
+pub const UPPER_MIN_ENTRIES: usize = 3_000_000;
 
-/// The values of a [`Csr`] as its products read them when they fit: each row's first entry
-/// (the diagonal, in the pressure matrix) in `f64`, the others in `f32`, over the matrix's own
-/// row pointers and column indices. A product then streams 8 bytes per entry instead of 12,
-/// which is what it is limited by once the matrix no longer stays in cache (≈ 470 000
-/// unknowns and more; BENCHMARKS.md). The copy is exact or not used: [`NarrowValues::assign`]
-/// reports whether every entry but the rows' first converts to `f32` and back unchanged
-/// ([`crate::pressure::assemble`] rounds the pressure matrix's weights to `f32` so that it
-/// does), and [`NarrowValues::row_dot`] sums the terms in the order of [`sparse_dot`], so the
-/// products have the bits of [`Csr::row_dot`].
-///
-/// Where the matrix stays in cache the narrow product is a little slower than the full one
-/// (its conversions cost more than the bytes they save): 0.50–0.52 against 0.47 ms at 121 698
-/// unknowns. Where it does not, it is faster: 2.0–2.3 against 2.7–3.8 ms at 465 000 (2
-/// threads; BENCHMARKS.md). The pressure system is written with a narrow copy from
-/// [`NARROW_MIN_ENTRIES`] entries on.
-#[derive(Clone, Debug, Default)]
-pub struct NarrowValues {
-    /// The first entry of each row (0 for an empty row).
-    first: Vec<f64>,
-    /// Every entry in `f32`, at the matrix's positions; a row's first position is not read.
-    rest: Vec<f32>,
+/// Rows per block of [`UpperTriangle`]'s product (a multiple of [`ROW_CHUNK`]). A block's rows
+/// reach the rows after it up to the matrix's bandwidth (about two rows of cells, some 8 000
+/// rows at 470 000 particles); those few are finished in a second pass, so blocks many times
+/// the bandwidth keep that pass short. The blocks do not depend on the number of threads.
+pub const UPPER_BLOCK: usize = 32 * ROW_CHUNK;
+
+/// A symmetric matrix as its diagonal (`f64`) and its strictly upper triangle (`f32`, exact):
+/// for the products of a matrix too large for the cache, which stream its entries from memory.
+/// Each pair of off-diagonal entries is stored once, in 8 bytes, where the matrix itself takes
+/// 12 bytes for each of the two: row i contributes `a_ij x_j` to `y_i` and `a_ij x_i` to `y_j` for
+/// every stored `j > i`. The rows are taken in blocks of [`UPPER_BLOCK`] in parallel; a block's
+/// contributions to rows past its end go to a buffer of its own and are added, block by block
+/// in order, in a second pass over the rows they reach. Every sum is taken in an order fixed by
+/// the matrix and the blocks alone, so the product does not depend on the number of threads;
+/// it is not that of [`Csr::matvec`] to the bit (the terms are added in another order).
+#[derive(Debug, Default)]
+pub struct UpperTriangle {
+    /// The diagonal.
+    diag: Vec<f64>,
+    /// Row starts of the upper entries (`nrows + 1`).
+    start: Vec<usize>,
+    /// Columns of the upper entries, each greater than its row.
+    cols: Vec<u32>,
+    /// Values of the upper entries.
+    vals: Vec<f32>,
+    /// Per block: how many rows past its end its entries reach.
+    reach: Vec<usize>,
+    /// The blocks' buffers for those rows, one after the other (kept from product to product).
+    halo: std::sync::Mutex<Vec<f64>>,
 }
 
-impl NarrowValues {
-    /// Makes `self` the narrow copy of `a`'s values, reusing its storage, and returns true if
-    /// it is exact; if not, `self` is left empty (and so is never used for `a`).
-    pub fn assign(&mut self, a: &Csr) -> bool {
-        const ENTRIES: usize = 16 * ROW_CHUNK;
-        self.rest.resize(a.nnz(), 0.0);
-        // Every entry rounded, counting those that change: a straight pass over the values
-        // (the rows' first entries, kept in `f64`, are discounted below).
-        let changed: usize = self
-            .rest
-            .par_chunks_mut(ENTRIES)
-            .zip(a.values.par_chunks(ENTRIES))
-            .map(|(o, v)| {
-                let mut changed = 0;
-                for (o, v) in o.iter_mut().zip(v) {
-                    *o = *v as f32;
-                    changed += (f64::from(*o) != *v) as usize;
-                }
-                changed
-            })
-            .sum();
-        self.first.resize(a.nrows, 0.0);
-        let changed_first: usize = self
-            .first
-            .par_chunks_mut(ROW_CHUNK)
-            .enumerate()
-            .map(|(c, f)| {
-                let mut changed = 0;
-                for (k, fi) in f.iter_mut().enumerate() {
-                    let i = c * ROW_CHUNK + k;
-                    let (lo, hi) = (a.indptr[i], a.indptr[i + 1]);
-                    *fi = if lo < hi { a.values[lo] } else { 0.0 };
-                    changed += (lo < hi && f64::from(*fi as f32) != *fi) as usize;
-                }
-                changed
-            })
-            .sum();
-        let exact = changed == changed_first;
-        if !exact {
-            self.first.clear();
-            self.rest.clear();
-        }
-        exact
-    }
-
-    /// The storage for a matrix of `nrows` rows and `nnz` entries, for a writer that fills it
-    /// row by row ([`crate::pressure::assemble`]): the rows' first entries and all entries.
-    pub fn storage(&mut self, nrows: usize, nnz: usize) -> (&mut [f64], &mut [f32]) {
-        self.first.resize(nrows, 0.0);
-        self.rest.resize(nnz, 0.0);
-        (&mut self.first, &mut self.rest)
-    }
-
-    /// Sets row `i`'s first entry (after `a`'s changed).
-    pub fn set_first(&mut self, i: usize, v: f64) {
-        self.first[i] = v;
-    }
-
+impl UpperTriangle {
     /// Whether no copy is held.
     pub fn is_empty(&self) -> bool {
-        self.first.is_empty() && self.rest.is_empty()
+        self.diag.is_empty()
     }
 
-    /// Whether `self` is the exact narrow copy of `a` (what [`NarrowValues::assign`] would make
-    /// of it, and exact).
-    pub fn is_copy_of(&self, a: &Csr) -> bool {
-        self.first.len() == a.nrows
-            && self.rest.len() == a.nnz()
-            && (0..a.nrows).all(|i| {
-                let (lo, hi) = (a.indptr[i], a.indptr[i + 1]);
-                (lo..hi).all(|k| {
-                    let v = a.values[k];
-                    if k == lo {
-                        self.first[i].to_bits() == v.to_bits()
-                    } else {
-                        f64::from(self.rest[k]).to_bits() == v.to_bits()
-                    }
-                })
+    /// Empties the copy (keeping its storage).
+    pub fn clear(&mut self) {
+        self.diag.clear();
+        self.start.clear();
+        self.cols.clear();
+        self.vals.clear();
+        self.reach.clear();
+    }
+
+    /// Lays out rows of `lens[i]` upper entries (`start`), sizing the arrays; the writer then
+    /// fills them through [`UpperTriangle::parts_mut`] and calls [`UpperTriangle::finish`].
+    pub fn layout(&mut self, lens: &[u32]) {
+        let n = lens.len();
+        self.start.resize(n + 1, 0);
+        self.start[0] = 0;
+        let mut total = 0;
+        for (s, &l) in self.start[1..].iter_mut().zip(lens) {
+            total += l as usize;
+            *s = total;
+        }
+        self.diag.resize(n, 0.0);
+        self.cols.resize(total, 0);
+        self.vals.resize(total, 0.0);
+    }
+
+    /// The row starts, and the diagonal, columns and values to fill.
+    pub fn parts_mut(&mut self) -> (&[usize], &mut [f64], &mut [u32], &mut [f32]) {
+        (&self.start, &mut self.diag, &mut self.cols, &mut self.vals)
+    }
+
+    /// Sets row `i`'s diagonal.
+    pub fn set_diag(&mut self, i: usize, v: f64) {
+        self.diag[i] = v;
+    }
+
+    /// Completes a filled layout: how far each block reaches past its end, and the buffers.
+    pub fn finish(&mut self) {
+        let n = self.diag.len();
+        let nblocks = n.div_ceil(UPPER_BLOCK);
+        let (start, cols) = (&self.start, &self.cols);
+        self.reach = (0..nblocks)
+            .into_par_iter()
+            .map(|b| {
+                let hi = ((b + 1) * UPPER_BLOCK).min(n);
+                let (s, e) = (start[b * UPPER_BLOCK], start[hi]);
+                let last = cols[s..e]
+                    .iter()
+                    .copied()
+                    .max()
+                    .map_or(0, |j| j as usize + 1);
+                last.saturating_sub(hi)
             })
+            .collect();
+        let halo = self.halo.get_mut().expect("halo buffer lock");
+        halo.resize(self.reach.iter().sum(), 0.0);
     }
 
-    /// (A x)_i for one row of `a`, the matrix `self` was assigned from: the bits of
-    /// [`Csr::row_dot`] (the same products, summed in the same two interleaved partial sums).
-    #[inline]
-    pub fn row_dot(&self, a: &Csr, i: usize, x: &[f64]) -> f64 {
-        let (lo, hi) = (a.indptr[i], a.indptr[i + 1]);
-        let Some((&c0, c)) = a.indices[lo..hi].split_first() else {
-            return 0.0;
+    /// Makes `self` the upper triangle of the square matrix `a` (symmetric: not checked here,
+    /// see [`UpperTriangle::is_copy_of`]) and returns true if its off-diagonal values are
+    /// exact in `f32`; if not, `self` is left empty (and so is never used for `a`).
+    pub fn assign(&mut self, a: &Csr) -> bool {
+        let n = a.nrows;
+        let lens: Vec<u32> = (0..n)
+            .map(|i| a.row(i).0.iter().filter(|&&j| j as usize > i).count() as u32)
+            .collect();
+        self.layout(&lens);
+        let mut exact = true;
+        for i in 0..n {
+            let mut k = self.start[i];
+            self.diag[i] = 0.0;
+            for (&j, &v) in a.row(i).0.iter().zip(a.row(i).1) {
+                if j as usize == i {
+                    self.diag[i] = v;
+                } else if j as usize > i {
+                    self.cols[k] = j;
+                    self.vals[k] = v as f32;
+                    exact &= f64::from(v as f32) == v;
+                    k += 1;
+                }
+            }
+        }
+        if !exact {
+            self.clear();
+            return false;
+        }
+        self.finish();
+        true
+    }
+
+    /// Whether `self` holds the upper triangle of `a` and `a` is symmetric (its diagonal and
+    /// every off-diagonal entry, read at both of its places, equal to the bit). For tests and
+    /// debug builds: it sorts every row.
+    pub fn is_copy_of(&self, a: &Csr) -> bool {
+        let n = a.nrows;
+        if self.diag.len() != n || self.start.len() != n + 1 {
+            return false;
+        }
+        let sorted_row = |i: usize| {
+            let mut r: Vec<(u32, f64)> = a
+                .row(i)
+                .0
+                .iter()
+                .copied()
+                .zip(a.row(i).1.iter().copied())
+                .collect();
+            r.sort_by_key(|e| e.0);
+            r
         };
-        let v = &self.rest[lo + 1..hi];
-        // Positions 0, 2, 4, … go to the first partial sum, 1, 3, 5, … to the second, as in
-        // `sparse_dot`; position 0 is the row's first entry.
-        let mut s = [0.0 + self.first[i] * x[c0 as usize], 0.0];
-        let (cc, vc) = (c.chunks_exact(2), v.chunks_exact(2));
-        let (cr, vr) = (cc.remainder(), vc.remainder());
-        for (c2, v2) in cc.zip(vc) {
-            s[1] += f64::from(v2[0]) * x[c2[0] as usize];
-            s[0] += f64::from(v2[1]) * x[c2[1] as usize];
-        }
-        if let (Some(j), Some(a)) = (cr.first(), vr.first()) {
-            s[1] += f64::from(*a) * x[*j as usize];
-        }
-        s[0] + s[1]
+        let t = a.transpose();
+        (0..n).all(|i| {
+            let row = sorted_row(i);
+            let mut trow: Vec<(u32, f64)> = t
+                .row(i)
+                .0
+                .iter()
+                .copied()
+                .zip(t.row(i).1.iter().copied())
+                .collect();
+            trow.sort_by_key(|e| e.0);
+            let symmetric = row.len() == trow.len()
+                && row
+                    .iter()
+                    .zip(&trow)
+                    .all(|(p, q)| p.0 == q.0 && p.1.to_bits() == q.1.to_bits());
+            let mut mine: Vec<(u32, f64)> = (self.start[i]..self.start[i + 1])
+                .map(|k| (self.cols[k], f64::from(self.vals[k])))
+                .collect();
+            mine.sort_by_key(|e| e.0);
+            let upper: Vec<(u32, f64)> = row.iter().copied().filter(|e| e.0 as usize > i).collect();
+            let diag = row.iter().find(|e| e.0 as usize == i).map_or(0.0, |e| e.1);
+            symmetric
+                && self.diag[i].to_bits() == diag.to_bits()
+                && mine.len() == upper.len()
+                && mine
+                    .iter()
+                    .zip(&upper)
+                    .all(|(p, q)| p.0 == q.0 && p.1.to_bits() == q.1.to_bits())
+        })
     }
 
-    /// y = A x, rows in parallel (the bits of [`Csr::matvec`]).
-    pub fn matvec(&self, a: &Csr, x: &[f64], y: &mut [f64]) {
-        debug_assert_eq!(x.len(), a.ncols);
-        debug_assert_eq!(y.len(), a.nrows);
-        rows_into(y, |i| self.row_dot(a, i, x));
+    /// y = A x.
+    pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        self.matvec_dot(x, y);
     }
 
-    /// y = A x and returns x·y (the bits of [`Csr::matvec_dot`]).
-    pub fn matvec_dot(&self, a: &Csr, x: &[f64], y: &mut [f64]) -> f64 {
-        debug_assert_eq!(x.len(), a.ncols);
-        debug_assert_eq!(y.len(), a.nrows);
-        rows_into_dot(x, y, |i| self.row_dot(a, i, x))
+    /// y = A x; returns x·y (summed per chunk of [`ROW_CHUNK`] rows, then the chunks, in order).
+    pub fn matvec_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
+        let n = self.diag.len();
+        debug_assert!(x.len() == n && y.len() == n);
+        let mut halo = self.halo.lock().expect("halo buffer lock");
+        let mut halos = Vec::with_capacity(self.reach.len());
+        {
+            let mut rest = &mut halo[..];
+            for &r in &self.reach {
+                let (h, t) = std::mem::take(&mut rest).split_at_mut(r);
+                halos.push(h);
+                rest = t;
+            }
+        }
+        // Pass 1: each block's rows, with their gathers and their scatters within the block;
+        // scatters past the block go to its buffer.
+        y.par_chunks_mut(UPPER_BLOCK)
+            .zip(halos.par_iter_mut())
+            .enumerate()
+            .for_each(|(b, (ys, hs))| {
+                let lo = b * UPPER_BLOCK;
+                let hi = lo + ys.len();
+                ys.fill(0.0);
+                hs.fill(0.0);
+                for i in lo..hi {
+                    let xi = x[i];
+                    let (s, e) = (self.start[i], self.start[i + 1]);
+                    let mut g = [0.0f64; 2];
+                    for (k, (&j, &v)) in self.cols[s..e].iter().zip(&self.vals[s..e]).enumerate() {
+                        let (j, v) = (j as usize, f64::from(v));
+                        g[k & 1] += v * x[j];
+                        if j < hi {
+                            ys[j - lo] += v * xi;
+                        } else {
+                            hs[j - hi] += v * xi;
+                        }
+                    }
+                    ys[i - lo] += self.diag[i] * xi + (g[0] + g[1]);
+                }
+            });
+        // Pass 2: every chunk of rows adds the buffers of the earlier blocks that reach it, in
+        // block order, and forms its share of x·y.
+        let halos = &halos;
+        let reach = &self.reach;
+        sum_by_chunks(y.par_chunks_mut(ROW_CHUNK), |base, ys| {
+            let end = base + ys.len();
+            let block = base / UPPER_BLOCK;
+            for b in 0..block {
+                let hi = (b + 1) * UPPER_BLOCK;
+                let (from, to) = (base.max(hi), end.min(hi + reach[b]));
+                for r in from..to {
+                    ys[r - base] += halos[b][r - hi];
+                }
+            }
+            let mut s = 0.0;
+            for (k, yi) in ys.iter().enumerate() {
+                s += x[base + k] * yi;
+            }
+            s
+        })
     }
 }
 
@@ -403,70 +507,107 @@ pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
 mod tests {
     use super::*;
 
-    /// A 2D 5-point-like matrix with rows of 1 to 9 entries, diagonal first, off-diagonal
-    /// values `f32` numbers and diagonals not (their `f64` sums).
-    fn mixed_rows() -> Csr {
-        let n = 3000;
-        let mut t = Vec::new();
+    /// The 2D 5-point matrix on an `m`×`m` grid with every coupling an `f32` number (−1 or
+    /// −0.375, alternating by row), diagonals their sums plus a little (`f64` numbers),
+    /// diagonal first in each row as the pressure matrix stores it.
+    fn grid(m: usize) -> Csr {
+        let n = m * m;
+        let mut a = Csr::with_capacity(n, n, 5 * n);
         for i in 0..n {
-            let mut d = 0.0;
-            for k in 0..(i % 9) {
-                let j = (i * 7 + k * 13 + 1) % n;
-                let w = (0.1 + ((i * 31 + k * 17) % 97) as f64 / 97.0) as f32 as f64 / 3.0;
-                let w = w as f32 as f64;
-                t.push((i, j, -w));
-                d += w * 1.000_000_1;
+            let (x, y) = (i % m, i / m);
+            let mut nbrs = Vec::new();
+            if y > 0 {
+                nbrs.push(i - m);
             }
-            t.push((i, i, d + 1.0 / 3.0));
-        }
-        let m = Csr::from_triplets(n, n, &t);
-        // Diagonal first in every row, as the pressure matrix stores it.
-        let mut out = Csr::with_capacity(n, n, m.nnz());
-        for i in 0..n {
-            let (c, v) = m.row(i);
-            let k = c.iter().position(|&j| j as usize == i).unwrap();
-            out.indices.push(c[k]);
-            out.values.push(v[k]);
-            for (q, (&j, &a)) in c.iter().zip(v).enumerate() {
-                if q != k {
-                    out.indices.push(j);
-                    out.values.push(a);
-                }
+            if x > 0 {
+                nbrs.push(i - 1);
             }
-            out.indptr.push(out.indices.len());
+            if x + 1 < m {
+                nbrs.push(i + 1);
+            }
+            if y + 1 < m {
+                nbrs.push(i + m);
+            }
+            // The coupling of a pair depends on its lower index, so the matrix is symmetric.
+            let w = |j: usize| if i.min(j) % 2 == 0 { 1.0 } else { 0.375 };
+            let d: f64 = nbrs.iter().map(|&j| w(j)).sum::<f64>() + 1e-9 * (i % 7) as f64;
+            a.indices.push(i as u32);
+            a.values.push(d);
+            for &j in &nbrs {
+                a.indices.push(j as u32);
+                a.values.push(-w(j));
+            }
+            a.indptr.push(a.indices.len());
         }
-        out
+        a
     }
 
+    /// The upper triangle's product, on a matrix of several blocks whose rows reach past
+    /// their block's end: y and x·y agree with the full matrix's to rounding, and have the same
+    /// bits on 1, 2 and 3 threads.
     #[test]
-    fn narrow_products_have_the_bits_of_the_full_ones() {
-        let a = mixed_rows();
-        assert!(a.diagonal().iter().any(|&d| f64::from(d as f32) != d));
-        let mut nv = NarrowValues::default();
-        assert!(nv.assign(&a));
-        assert!(nv.is_copy_of(&a));
+    fn upper_triangle_products_match_the_matrix_on_any_thread_count() {
+        // 400² = 160 000 rows: three blocks, each reaching 400 rows into the next.
+        let a = grid(400);
+        let mut u = UpperTriangle::default();
+        assert!(u.assign(&a));
+        assert!(u.is_copy_of(&a));
+        assert_eq!(u.reach, vec![400, 400, 0]);
         let x: Vec<f64> = (0..a.ncols)
             .map(|i| ((i * 37 % 101) as f64 - 50.0) / 7.0)
             .collect();
-        let (mut y1, mut y2) = (vec![0.0; a.nrows], vec![0.0; a.nrows]);
-        let d1 = a.matvec_dot(&x, &mut y1);
-        let d2 = nv.matvec_dot(&a, &x, &mut y2);
-        assert_eq!(d1.to_bits(), d2.to_bits());
-        assert!(y1.iter().zip(&y2).all(|(p, q)| p.to_bits() == q.to_bits()));
-        nv.matvec(&a, &x, &mut y2);
-        assert!(y1.iter().zip(&y2).all(|(p, q)| p.to_bits() == q.to_bits()));
+        let mut want = vec![0.0; a.nrows];
+        let want_dot = a.matvec_dot(&x, &mut want);
+        let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut runs = Vec::new();
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut y = vec![f64::NAN; a.nrows];
+            let d = pool.install(|| u.matvec_dot(&x, &mut y));
+            assert!(
+                y.iter()
+                    .zip(&want)
+                    .all(|(p, q)| (p - q).abs() <= 1e-13 * scale)
+            );
+            assert!((d - want_dot).abs() <= 1e-12 * want_dot.abs());
+            assert_eq!(d.to_bits(), dot(&x, &y).to_bits());
+            runs.push((
+                d.to_bits(),
+                y.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            ));
+        }
+        assert!(runs.windows(2).all(|w| w[0] == w[1]));
+        // A matrix smaller than a block, and an empty one.
+        let small = grid(30);
+        assert!(u.assign(&small));
+        let (mut y1, mut y2) = (vec![0.0; small.nrows], vec![0.0; small.nrows]);
+        small.matvec(&x[..small.ncols], &mut y1);
+        u.matvec(&x[..small.ncols], &mut y2);
+        assert!(
+            y1.iter()
+                .zip(&y2)
+                .all(|(p, q)| (p - q).abs() <= 1e-13 * 4.0)
+        );
+        assert!(u.assign(&Csr::with_capacity(0, 0, 0)));
+        u.matvec(&[], &mut []);
     }
 
     #[test]
-    fn a_value_that_is_not_an_f32_number_refuses_the_narrow_copy() {
-        let mut a = mixed_rows();
-        let mut nv = NarrowValues::default();
-        // An off-diagonal entry (the second of row 5) that f32 cannot hold.
-        let k = a.indptr[5] + 1;
+    fn upper_triangle_refuses_values_that_are_not_f32_numbers_and_asymmetry() {
+        let mut a = grid(20);
+        let mut u = UpperTriangle::default();
+        // An off-diagonal entry above the diagonal (the last of row 5) that f32 cannot hold.
+        let k = a.indptr[6] - 1;
         a.values[k] += 1e-12;
-        assert!(!nv.assign(&a));
-        assert!(!nv.is_copy_of(&a));
-        assert!(nv.is_empty());
+        assert!(!u.assign(&a));
+        assert!(u.is_empty());
+        // Exact in f32 but no longer symmetric.
+        a.values[k] = -0.5;
+        assert!(u.assign(&a));
+        assert!(!u.is_copy_of(&a));
     }
 
     #[test]

@@ -10,7 +10,7 @@
 //!
 //! whose matrix has A_ii = Σ_j W_ij over fluid and wall neighbours (Dirichlet ones included:
 //! their P_j = 0 moves nothing to the right-hand side) and A_ij = −W_ij for unknown neighbours j,
-//! with the weights W_ij rounded to single precision (see `single`: exact narrow products).
+//! with the weights W_ij rounded to single precision (see `single`: an exact `f32` copy).
 //! Dummy neighbours take P_j := max(P_i + ρ g·(r_j − r_i), 0) (see `operators::dummy_pressure`),
 //! the branch chosen with the previous step's P_i: where the continuation is non-negative a dummy
 //! adds the known W_ij ρ g·(r_j − r_i) to the right-hand side, elsewhere it is a zero-pressure
@@ -35,7 +35,7 @@ use crate::kernel::Reference;
 use crate::math::{Real, Vector};
 use crate::neighbors::Neighbors;
 use crate::particles::Kind;
-use csr::{Csr, NarrowValues};
+use csr::{Csr, UpperTriangle};
 use rayon::prelude::*;
 
 /// Marks a particle that is not an unknown of the PPE.
@@ -52,10 +52,10 @@ const DUMMY_COLUMN: u32 = u32::MAX - 2;
 pub struct PressureSystem {
     /// The matrix, one row per unknown ([`PressureSystem::matrix`]).
     matrix: Csr,
-    /// Its values as CG's products read them (diagonals in `f64`, the rest in `f32`: exact,
-    /// see `single`), written with them when the matrix has at least `narrow_from` entries,
+    /// Its upper triangle as CG's products read it (the diagonal in `f64`, the rest in `f32`:
+    /// exact, see `single`), written with it when the matrix has at least `upper_from` entries,
     /// else empty. Both are written only by [`assemble`], so the copy cannot go stale.
-    narrow: NarrowValues,
+    upper: UpperTriangle,
     /// The right-hand side.
     pub rhs: Vec<Real>,
     /// Unknown index of each particle, or [`NOT_UNKNOWN`].
@@ -67,16 +67,16 @@ pub struct PressureSystem {
     /// Per row: strictly diagonally dominant (see [`anchored_rows`]), found while the row is
     /// written.
     anchored: Vec<bool>,
-    /// Per particle: its entering neighbours that are Dirichlet particles (kept from step to
-    /// step for the row lengths of [`assemble`]).
-    dirichlet_neighbors: Vec<u32>,
+    /// Per particle: its entering neighbours that are Dirichlet particles, and those of them
+    /// with a higher index (kept from step to step for the row lengths of [`assemble`]).
+    dirichlet_neighbors: Vec<[u32; 2]>,
     /// The particle kinds `unknown_of` and `particle_of` were numbered for.
     numbered_kinds: Vec<Kind>,
     /// Per particle: its column in the rows of its neighbours, [`DIRICHLET_COLUMN`] or
     /// [`DUMMY_COLUMN`] (kept from step to step, see [`assemble`]).
     column: Vec<u32>,
-    /// The number of entries from which `narrow` is written ([`csr::NARROW_MIN_ENTRIES`]).
-    pub narrow_from: usize,
+    /// The number of entries from which `upper` is written ([`csr::UPPER_MIN_ENTRIES`]).
+    pub upper_from: usize,
 }
 
 impl PressureSystem {
@@ -85,9 +85,10 @@ impl PressureSystem {
         &self.matrix
     }
 
-    /// The matrix as the solvers multiply by it: through its narrow copy when one is written.
+    /// The matrix as the solvers multiply by it: through its upper triangle when one is
+    /// written.
     pub fn operator(&self) -> solver::Operator<'_> {
-        solver::Operator::with_narrow(&self.matrix, &self.narrow)
+        solver::Operator::with_upper(&self.matrix, &self.upper)
     }
 }
 
@@ -95,7 +96,7 @@ impl Default for PressureSystem {
     fn default() -> Self {
         PressureSystem {
             matrix: Csr::default(),
-            narrow: NarrowValues::default(),
+            upper: UpperTriangle::default(),
             rhs: Vec::new(),
             unknown_of: Vec::new(),
             particle_of: Vec::new(),
@@ -104,7 +105,7 @@ impl Default for PressureSystem {
             dirichlet_neighbors: Vec::new(),
             numbered_kinds: Vec::new(),
             column: Vec::new(),
-            narrow_from: csr::NARROW_MIN_ENTRIES,
+            upper_from: csr::UPPER_MIN_ENTRIES,
         }
     }
 }
@@ -130,7 +131,7 @@ pub fn assemble(
     let np = kind.len();
     let PressureSystem {
         matrix: m,
-        narrow,
+        upper,
         rhs,
         unknown_of,
         particle_of,
@@ -139,7 +140,7 @@ pub fn assemble(
         dirichlet_neighbors,
         numbered_kinds,
         column,
-        narrow_from,
+        upper_from,
     } = sys;
     // The unknowns are the particles that are not dummies, numbered in particle order: the
     // numbering changes only when the particles are reordered, so it is kept while the kinds
@@ -186,30 +187,35 @@ pub fn assemble(
     // between two particles that are not dummies is in both lists, with the same weight. That
     // reads a few thousand lists (the free surface, the dry walls) where counting in every row
     // read all 1.6 million pairs of a 125 000-particle step (2.4–3.3 ms, BENCHMARKS.md).
-    dirichlet_neighbors.resize(np, 0);
+    dirichlet_neighbors.resize(np, [0; 2]);
     dirichlet_neighbors
         .par_chunks_mut(16 * 1024)
-        .for_each(|c| c.fill(0));
+        .for_each(|c| c.fill([0; 2]));
     for (j, _) in dirichlet.iter().enumerate().filter(|(_, d)| **d) {
         for k in nb.range(j) {
             if single(wl[k]) != 0.0 {
-                dirichlet_neighbors[nb.j[k] as usize] += 1;
+                let q = nb.j[k] as usize;
+                dirichlet_neighbors[q][0] += 1;
+                dirichlet_neighbors[q][1] += (j > q) as u32;
             }
         }
     }
     let dirichlet_neighbors = &*dirichlet_neighbors;
-    let lens: Vec<usize> = particle_of
+    // The upper triangle's row lengths too: the unknowns are numbered in particle order, so a
+    // column above the diagonal is a neighbour with a higher particle index.
+    let (lens, lens_up): (Vec<usize>, Vec<u32>) = particle_of
         .par_iter()
         .with_min_len(1024)
         .map(|&ip| {
             let i = ip as usize;
             if free(i) {
-                1 + (nb.entering[i] - dirichlet_neighbors[i]) as usize
+                let [d, d_up] = dirichlet_neighbors[i];
+                (1 + (nb.entering[i] - d) as usize, nb.entering_up[i] - d_up)
             } else {
-                1
+                (1, 0)
             }
         })
-        .collect();
+        .unzip();
     debug_assert!(particle_of.iter().zip(&lens).all(|(&ip, &len)| {
         let i = ip as usize;
         len == if free(i) {
@@ -229,13 +235,14 @@ pub fn assemble(
     m.values.resize(nnz, 0.0);
     rhs.resize(n, 0.0);
     anchored.resize(n, false);
-    // The narrow copy, for a matrix large enough to gain from it (else it is left empty).
-    let with_narrow = nnz >= *narrow_from;
-    let (firsts, narrow_values) = if with_narrow {
-        narrow.storage(n, nnz)
+    // The upper triangle, for a matrix large enough to gain from it (else it is left empty).
+    let with_upper = nnz >= *upper_from;
+    if with_upper {
+        upper.layout(&lens_up);
     } else {
-        narrow.storage(0, 0)
-    };
+        upper.clear();
+    }
+    let (ustart, udiag, ucols, uvals) = upper.parts_mut();
     // Pass 2: fill each chunk of rows (matrix and right-hand side) in its own disjoint piece of
     // the arrays, in parallel. A row is the diagonal, then the unknown neighbours in list order,
     // written where they are met: no row buffer and no sort (sorting each row cost about 2 ms
@@ -245,7 +252,7 @@ pub fn assemble(
     let mut pieces = Vec::with_capacity(n / ROWS + 1);
     {
         let (mut cols, mut vals) = (&mut m.indices[..], &mut m.values[..]);
-        let (mut firsts, mut nvals) = (firsts, narrow_values);
+        let (mut udiag, mut ucols, mut uvals) = (udiag, ucols, uvals);
         let mut rhs_rest = &mut rhs[..];
         let mut anchored_rest = &mut anchored[..];
         let mut first = 0;
@@ -254,17 +261,19 @@ pub fn assemble(
             let len = m.indptr[last] - m.indptr[first];
             let (a, ra) = std::mem::take(&mut cols).split_at_mut(len);
             let (b, rb) = std::mem::take(&mut vals).split_at_mut(len);
-            let (e, re) =
-                std::mem::take(&mut nvals).split_at_mut(if with_narrow { len } else { 0 });
-            let (f, rf) = std::mem::take(&mut firsts).split_at_mut(if with_narrow {
-                last - first
+            let (ulen, urows) = if with_upper {
+                (ustart[last] - ustart[first], last - first)
             } else {
-                0
-            });
+                (0, 0)
+            };
+            let (e, re) = std::mem::take(&mut udiag).split_at_mut(urows);
+            let (f, rf) = std::mem::take(&mut ucols).split_at_mut(ulen);
+            let (g, rg) = std::mem::take(&mut uvals).split_at_mut(ulen);
             let (c, rc) = std::mem::take(&mut rhs_rest).split_at_mut(last - first);
             let (d, rd) = std::mem::take(&mut anchored_rest).split_at_mut(last - first);
-            pieces.push((first..last, (a, b), (e, f), (c, d)));
-            (cols, vals, nvals, firsts, rhs_rest, anchored_rest) = (ra, rb, re, rf, rc, rd);
+            pieces.push((first..last, (a, b), (e, f, g), (c, d)));
+            (cols, vals, udiag, ucols, uvals, rhs_rest, anchored_rest) =
+                (ra, rb, re, rf, rg, rc, rd);
             first = last;
         }
     }
@@ -286,19 +295,20 @@ pub fn assemble(
         });
     let column = &*column;
     let indptr = &m.indptr;
-    pieces
-        .into_par_iter()
-        .for_each(|(rows, (cols, vals), (nvals, firsts), (rhs, anchored))| {
+    pieces.into_par_iter().for_each(
+        |(rows, (cols, vals), (udiag, ucols, uvals), (rhs, anchored))| {
             let base = indptr[rows.start];
             let first = rows.start;
+            let ubase = if with_upper { ustart[first] } else { 0 };
+            let mut ku = 0;
             for row in rows {
                 let i = particle_of[row] as usize;
                 let at = indptr[row] - base;
                 if !free(i) {
                     cols[at] = row as u32;
                     vals[at] = r.n0_lap;
-                    if with_narrow {
-                        firsts[row - first] = r.n0_lap;
+                    if with_upper {
+                        udiag[row - first] = r.n0_lap;
                     }
                     rhs[row - first] = 0.0;
                     anchored[row - first] = is_anchored(r.n0_lap, 0.0);
@@ -331,8 +341,10 @@ pub fn assemble(
                     if code != DIRICHLET_COLUMN {
                         cols[at + len] = code;
                         vals[at + len] = -w;
-                        if with_narrow {
-                            nvals[at + len] = -w as f32;
+                        if with_upper && code as usize > row {
+                            ucols[ku] = code;
+                            uvals[ku] = -w as f32;
+                            ku += 1;
                         }
                         // The off-diagonal magnitudes summed in storage order, as
                         // `anchored_rows` does.
@@ -343,31 +355,34 @@ pub fn assemble(
                 rhs[row - first] = scale * source[i] + dummies;
                 cols[at] = row as u32;
                 vals[at] = diag;
-                if with_narrow {
-                    firsts[row - first] = diag;
+                if with_upper {
+                    udiag[row - first] = diag;
+                    debug_assert_eq!(ubase + ku, ustart[row + 1], "upper row length");
                 }
                 anchored[row - first] = is_anchored(diag, off);
             }
-        });
+        },
+    );
     debug_assert!(*anchored == anchored_rows(m));
     let pinned_rows = pin_floating_groups(m, anchored);
-    // A pinned row's diagonal, its first entry, changed: the narrow copy follows.
-    if with_narrow {
+    // A pinned row's diagonal, its first entry, changed: the upper triangle follows.
+    if with_upper {
         for &i in &pinned_rows {
             debug_assert_eq!(m.indices[m.indptr[i]] as usize, i, "diagonal first");
-            narrow.set_first(i, m.values[m.indptr[i]]);
+            upper.set_diag(i, m.values[m.indptr[i]]);
         }
+        upper.finish();
     }
     *pinned = pinned_rows.len();
-    debug_assert!(!with_narrow || narrow.is_copy_of(m));
+    debug_assert!(!with_upper || upper.is_copy_of(m));
 }
 
 /// A pair's weight W_ij as the PPE uses it: the Laplacian kernel's weight rounded to the
 /// nearest `f32` (relative change ≤ 2⁻²⁴), everywhere the system reads it (off-diagonal −W_ij,
 /// the diagonal's sum, a wet dummy's right-hand side). The paper is silent on the precision of
-/// the matrix. Rounded this way its off-diagonal entries are `f32` numbers, so CG multiplies by
-/// a copy of 8 instead of 12 bytes per entry with the same bits
-/// ([`csr::NarrowValues`]; the speed of the products once the matrix outgrows the cache), and
+/// the matrix. Rounded this way its off-diagonal entries are `f32` numbers, so a large system's
+/// CG multiplies by an exact copy of its upper triangle in 8 bytes per pair instead of 2 × 12
+/// ([`csr::UpperTriangle`]; the speed of the products once the matrix outgrows the cache), and
 /// the system stays exactly consistent: each diagonal is the `f64` sum of its row's rounded
 /// weights, so a row of the interior still sums to zero. Against the unrounded weights the
 /// solution moves by 0.3–1.3 × 10⁻⁸ of max |P| on six systems written by the wedge and dam-break
@@ -682,9 +697,9 @@ mod tests {
             Reference::new(l0, 2.1 * l0, 2.1 * l0),
             Reference::new(l0, 2.1 * l0, 1.6 * l0),
         ] {
-            // The narrow copy written at any size here.
+            // The upper triangle written at any size here.
             let mut kept = PressureSystem {
-                narrow_from: 0,
+                upper_from: 0,
                 ..PressureSystem::default()
             };
             for (w, h, reversed) in [
@@ -709,7 +724,7 @@ mod tests {
                     args.0, args.1, args.2, args.3, args.4, args.5, args.6, args.7, &mut kept,
                 );
                 let mut fresh = PressureSystem {
-                    narrow_from: usize::MAX,
+                    upper_from: usize::MAX,
                     ..PressureSystem::default()
                 };
                 assemble(
@@ -746,8 +761,21 @@ mod tests {
                 // was pinned, so the matrix is as written).
                 assert_eq!(kept.pinned, 0);
                 assert_eq!(kept.anchored, anchored_rows(&kept.matrix));
-                assert!(kept.narrow.is_copy_of(&kept.matrix));
-                assert!(fresh.narrow.is_empty());
+                assert!(kept.upper.is_copy_of(&kept.matrix));
+                assert!(fresh.upper.is_empty());
+                // The products through the upper triangle are those of the matrix, to rounding.
+                let x: Vec<Real> = (0..kept.matrix.ncols)
+                    .map(|i| (i % 13) as Real - 6.0)
+                    .collect();
+                let (mut y1, mut y2) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+                fresh.matrix.matvec(&x, &mut y1);
+                kept.upper.matvec(&x, &mut y2);
+                let scale = y1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                assert!(
+                    y1.iter()
+                        .zip(&y2)
+                        .all(|(p, q)| (p - q).abs() <= 1e-13 * scale)
+                );
                 assert!(kept.anchored.iter().any(|&a| a) && kept.anchored.iter().any(|&a| !a));
             }
         }

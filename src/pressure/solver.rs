@@ -10,7 +10,7 @@
 //! relative residual.
 
 use super::amg::{Amg, AmgOptions};
-use super::csr::{Csr, NarrowValues, ROW_CHUNK, axpy, dot, norm, sum_by_chunks};
+use super::csr::{Csr, ROW_CHUNK, UpperTriangle, axpy, dot, norm, sum_by_chunks};
 use super::precond::{Jacobi, Preconditioner};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -94,28 +94,29 @@ fn nonzero_rhs(b: &[f64], x: &mut [f64]) -> Option<f64> {
 }
 
 /// The matrix a solver multiplies by: a [`Csr`], read directly or, where the caller has one,
-/// through its exact narrow copy ([`NarrowValues`]: 8 instead of 12 bytes per entry, the same
-/// bits; the pressure system carries one, see [`crate::pressure::PressureSystem::operator`]).
+/// through its upper triangle ([`UpperTriangle`]: each pair of off-diagonal entries stored
+/// once, in 8 instead of 2 × 12 bytes; the pressure system carries one when it is large, see
+/// [`crate::pressure::PressureSystem::operator`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Operator<'a> {
     a: &'a Csr,
-    narrow: Option<&'a NarrowValues>,
+    upper: Option<&'a UpperTriangle>,
 }
 
 impl<'a> From<&'a Csr> for Operator<'a> {
     fn from(a: &'a Csr) -> Self {
-        Operator { a, narrow: None }
+        Operator { a, upper: None }
     }
 }
 
 impl<'a> Operator<'a> {
-    /// `a`, multiplied through `narrow`, which must be empty or its exact narrow copy (checked
-    /// in debug builds); an empty one is not used.
-    pub fn with_narrow(a: &'a Csr, narrow: &'a NarrowValues) -> Self {
-        debug_assert!(narrow.is_empty() || narrow.is_copy_of(a));
+    /// `a`, multiplied through `upper`, which must be empty or its upper triangle (checked in
+    /// debug builds); an empty one is not used.
+    pub fn with_upper(a: &'a Csr, upper: &'a UpperTriangle) -> Self {
+        debug_assert!(upper.is_empty() || upper.is_copy_of(a));
         Operator {
             a,
-            narrow: (!narrow.is_empty()).then_some(narrow),
+            upper: (!upper.is_empty()).then_some(upper),
         }
     }
 
@@ -126,16 +127,16 @@ impl<'a> Operator<'a> {
 
     /// y = A x.
     fn matvec(&self, x: &[f64], y: &mut [f64]) {
-        match self.narrow {
-            Some(n) => n.matvec(self.a, x, y),
+        match self.upper {
+            Some(u) => u.matvec(x, y),
             None => self.a.matvec(x, y),
         }
     }
 
     /// y = A x; returns x·y.
     fn matvec_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
-        match self.narrow {
-            Some(n) => n.matvec_dot(self.a, x, y),
+        match self.upper {
+            Some(u) => u.matvec_dot(x, y),
             None => self.a.matvec_dot(x, y),
         }
     }
@@ -421,55 +422,31 @@ mod tests {
     }
 
     #[test]
-    fn solves_through_a_narrow_copy_give_the_bits_of_solves_through_the_matrix() {
+    fn solves_through_the_upper_triangle_reach_the_solution_of_solves_through_the_matrix() {
         // Off-diagonals −1 and −0.375, f32 numbers; the diagonals made f64-only.
         let mut a = anisotropic(40, 0.375);
         for i in 0..a.nrows {
             let k = a.indptr[i] + a.row(i).0.iter().position(|&j| j as usize == i).unwrap();
             a.values[k] += 1e-9 * (i % 7) as f64;
         }
-        // Diagonal first in each row, as the pressure system stores it.
-        let mut d = Csr::with_capacity(a.nrows, a.ncols, a.nnz());
-        for i in 0..a.nrows {
-            let (c, v) = a.row(i);
-            let k = c.iter().position(|&j| j as usize == i).unwrap();
-            d.indices.push(c[k]);
-            d.values.push(v[k]);
-            for q in (0..c.len()).filter(|&q| q != k) {
-                d.indices.push(c[q]);
-                d.values.push(v[q]);
-            }
-            d.indptr.push(d.indices.len());
-        }
-        let mut narrow = NarrowValues::default();
-        assert!(narrow.assign(&d));
-        let b: Vec<f64> = (0..d.nrows).map(|i| ((i * 31) % 17) as f64 - 8.0).collect();
+        let mut upper = UpperTriangle::default();
+        assert!(upper.assign(&a));
+        let b: Vec<f64> = (0..a.nrows).map(|i| ((i * 31) % 17) as f64 - 8.0).collect();
         for kind in [PrecondKind::Jacobi, PrecondKind::Amg] {
             let solve = |op: Operator| {
-                let mut x = vec![0.0; d.nrows];
+                let mut x = vec![0.0; a.nrows];
                 let st = Cg::new(kind).solve(op, &b, &mut x, 1e-10, 2000);
-                let mut y = vec![0.0; d.nrows];
-                BiCgStab::new(kind).solve(op, &b, &mut y, 1e-10, 2000);
-                (st.iterations, st.residual.to_bits(), x, y)
+                let mut y = vec![0.0; a.nrows];
+                let st2 = BiCgStab::new(kind).solve(op, &b, &mut y, 1e-10, 2000);
+                assert!(st.converged && st2.converged, "{st:?} {st2:?}");
+                (st.iterations, x, y)
             };
-            let (wide, thin) = (
-                solve((&d).into()),
-                solve(Operator::with_narrow(&d, &narrow)),
-            );
-            assert_eq!(wide.0, thin.0);
-            assert_eq!(wide.1, thin.1);
-            assert!(
-                wide.2
-                    .iter()
-                    .zip(&thin.2)
-                    .all(|(p, q)| p.to_bits() == q.to_bits())
-            );
-            assert!(
-                wide.3
-                    .iter()
-                    .zip(&thin.3)
-                    .all(|(p, q)| p.to_bits() == q.to_bits())
-            );
+            let (full, half) = (solve((&a).into()), solve(Operator::with_upper(&a, &upper)));
+            assert!(full.0.abs_diff(half.0) <= 1, "{} {}", full.0, half.0);
+            let scale = full.1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (p, q) in full.1.iter().zip(&half.1).chain(full.2.iter().zip(&half.2)) {
+                assert!((p - q).abs() <= 1e-8 * scale, "{p} {q}");
+            }
         }
     }
 
