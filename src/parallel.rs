@@ -11,12 +11,12 @@
 //! −20 ms per step. Results do not change: every reduction is ordered by row chunks, not by
 //! threads.
 //!
-//! Inside the step the other workers are kept awake ([`keep_awake`]): an idle rayon worker
-//! goes to sleep after a few dozen empty searches for work (tens of microseconds), and the
-//! next parallel loop then wakes it by a system call, which on a virtual machine costs tens of
-//! microseconds more on both sides. A step has several hundred loops separated by short
-//! serial stretches, so without the helpers the workers sleep and are woken hundreds of times
-//! per step.
+//! Inside the step the other workers are kept awake ([`keep_awake`]) where the machine has
+//! cores to spare ([`idle_cores`]): an idle rayon worker goes to sleep after a few dozen empty
+//! searches for work (tens of microseconds), and the next parallel loop then wakes it by a
+//! system call, which on a virtual machine costs tens of microseconds more on both sides. A
+//! step has several hundred loops separated by short serial stretches, so without the helpers
+//! the workers sleep and are woken hundreds of times per step.
 
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -50,15 +50,20 @@ pub fn copy_to_vec<T: Copy + Send + Sync + Default>(src: &[T], dst: &mut Vec<T>)
 }
 
 /// Runs `f` on a worker thread of the current rayon pool (on the calling thread if it is
-/// already one) and returns its result, with the pool's other workers kept awake
-/// ([`keep_awake`]) until `f` returns.
+/// already one) and returns its result, with as many of the pool's other workers kept awake
+/// ([`keep_awake`]) until `f` returns as the machine has idle cores for ([`idle_cores`]).
 pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    let helpers = rayon::current_num_threads().saturating_sub(1);
+    let others = rayon::current_num_threads().saturating_sub(1);
+    let helpers = if others == 0 {
+        0
+    } else {
+        others.min(idle_cores())
+    };
     let done = AtomicBool::new(false);
     rayon::scope(|s| {
         for _ in 0..helpers {
             let done = &done;
-            s.spawn(move |s| keep_awake(s, done));
+            s.spawn(move |s| keep_awake(s, done, 0));
         }
         let r = f();
         done.store(true, Ordering::Release);
@@ -66,8 +71,73 @@ pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     })
 }
 
+/// The tasks runnable on the machine now, this thread included (the fourth field of
+/// `/proc/loadavg`), and the cores this process may use; `None` where the count cannot be read.
+fn runnable_and_cores() -> Option<(usize, usize)> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let s = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let r = s
+        .split_whitespace()
+        .nth(3)?
+        .split('/')
+        .next()?
+        .parse()
+        .ok()?;
+    Some((r, cores))
+}
+
+/// The cores not busy with other work when a step starts: the cores this process may use less
+/// the tasks runnable besides the calling thread, plus one, so that one passing task does not
+/// count. A helper keeps a core busy: where other programs wait for the cores (a second
+/// simulation on the same machine, say) it would take their time, so it is spawned only onto
+/// an idle core, and it ends when its thread has to wait for a core during the step
+/// ([`keep_awake`]). Measured with two `mps bench wedge-tilt0` runs at once on 2 cores
+/// (BENCHMARKS.md): 229–236 ms per step each with a helper on every step whatever the load,
+/// 109–111 ms with these two checks, 104–121 ms with no helper at all. Where the count cannot
+/// be read, every worker gets a helper.
+fn idle_cores() -> usize {
+    match runnable_and_cores() {
+        Some((r, cores)) => (cores + 1).saturating_sub(r),
+        None => usize::MAX,
+    }
+}
+
+/// This thread's time waiting for a core while runnable (the second field of
+/// `/proc/thread-self/schedstat`, ns), and the moment it was read.
+fn run_queue_wait() -> Option<(std::time::Instant, u64)> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let wait = s.split_whitespace().nth(1)?.parse().ok()?;
+    Some((std::time::Instant::now(), wait))
+}
+
+thread_local! {
+    /// The last [`run_queue_wait`] reading of this thread's helper.
+    static LAST_WAIT: std::cell::Cell<Option<(std::time::Instant, u64)>> =
+        const { std::cell::Cell::new(None) };
+}
+
+/// Whether the helper on this thread has been kept from its core since its last look: its
+/// run-queue wait grew by more than a tenth of the time passed, which happens when other
+/// programs want the cores. The helper's own searching costs nobody anything otherwise.
+fn crowded() -> bool {
+    let Some(now) = run_queue_wait() else {
+        return false;
+    };
+    match LAST_WAIT.with(|c| c.replace(Some(now))) {
+        Some((t, w)) => {
+            let passed = now.0.duration_since(t).as_nanos() as u64;
+            now.1.saturating_sub(w) * 10 > passed
+        }
+        None => false,
+    }
+}
+
 /// Consecutive empty searches for work after which [`keep_awake`] hands its thread back.
 const IDLE_SEARCHES: usize = 64;
+
+/// Hand-backs of [`keep_awake`] between two looks at its thread's waiting for a core (about a
+/// millisecond of searching; a look costs some 10 µs).
+const LOAD_CHECK_EVERY: u32 = 64;
 
 /// Looks for work as an idle worker does (stealing and running any it finds) until
 /// [`IDLE_SEARCHES`] searches in a row found none, then, unless `done` is set, spawns itself
@@ -75,8 +145,10 @@ const IDLE_SEARCHES: usize = 64;
 /// it returns to rayon's own loop it finds the new copy in its local queue, or another idle
 /// worker steals it. Returning after a bounded time matters: a worker may run this while it
 /// waits for a job of its own further down its stack, and rayon checks for that job only
-/// between the jobs it runs. Which worker runs what does not change any result.
-fn keep_awake<'s>(s: &rayon::Scope<'s>, done: &'s AtomicBool) {
+/// between the jobs it runs. Every [`LOAD_CHECK_EVERY`] hand-backs it looks whether its thread
+/// had to wait for its core, and if so ends for the rest of the step ([`crowded`]). Which
+/// worker runs what does not change any result.
+fn keep_awake<'s>(s: &rayon::Scope<'s>, done: &'s AtomicBool, round: u32) {
     let mut idle = 0;
     while idle < IDLE_SEARCHES {
         if done.load(Ordering::Acquire) {
@@ -89,8 +161,12 @@ fn keep_awake<'s>(s: &rayon::Scope<'s>, done: &'s AtomicBool) {
             std::hint::spin_loop();
         }
     }
+    let round = round + 1;
+    if round.is_multiple_of(LOAD_CHECK_EVERY) && crowded() {
+        return;
+    }
     if !done.load(Ordering::Acquire) {
-        s.spawn(move |s| keep_awake(s, done));
+        s.spawn(move |s| keep_awake(s, done, round));
     }
 }
 
