@@ -285,28 +285,15 @@ impl UpperTriangle {
         if self.diag.len() != n || self.start.len() != n + 1 {
             return false;
         }
-        let sorted_row = |i: usize| {
-            let mut r: Vec<(u32, f64)> = a
-                .row(i)
-                .0
-                .iter()
-                .copied()
-                .zip(a.row(i).1.iter().copied())
-                .collect();
+        let sorted_row = |m: &Csr, i: usize| {
+            let (c, v) = m.row(i);
+            let mut r: Vec<(u32, f64)> = c.iter().copied().zip(v.iter().copied()).collect();
             r.sort_by_key(|e| e.0);
             r
         };
         let t = a.transpose();
         (0..n).all(|i| {
-            let row = sorted_row(i);
-            let mut trow: Vec<(u32, f64)> = t
-                .row(i)
-                .0
-                .iter()
-                .copied()
-                .zip(t.row(i).1.iter().copied())
-                .collect();
-            trow.sort_by_key(|e| e.0);
+            let (row, trow) = (sorted_row(a, i), sorted_row(&t, i));
             let symmetric = row.len() == trow.len()
                 && row
                     .iter()
