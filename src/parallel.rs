@@ -11,8 +11,8 @@
 //! −20 ms per step. Results do not change: every reduction is ordered by row chunks, not by
 //! threads.
 //!
-//! Inside the step the other workers are kept awake ([`keep_awake`]) where the machine has
-//! cores to spare ([`idle_cores`]): an idle rayon worker goes to sleep after a few dozen empty
+//! Inside the step the other workers are kept awake (`keep_awake`) where the machine has
+//! cores to spare (`idle_cores`): an idle rayon worker goes to sleep after a few dozen empty
 //! searches for work (tens of microseconds), and the next parallel loop then wakes it by a
 //! system call, which on a virtual machine costs tens of microseconds more on both sides. A
 //! step has several hundred loops separated by short serial stretches, so without the helpers
@@ -51,7 +51,7 @@ pub fn copy_to_vec<T: Copy + Send + Sync + Default>(src: &[T], dst: &mut Vec<T>)
 
 /// Runs `f` on a worker thread of the current rayon pool (on the calling thread if it is
 /// already one) and returns its result, with as many of the pool's other workers kept awake
-/// ([`keep_awake`]) until `f` returns as the machine has idle cores for ([`idle_cores`]).
+/// (`keep_awake`) until `f` returns as the machine has idle cores for (`idle_cores`).
 pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     let others = rayon::current_num_threads().saturating_sub(1);
     let helpers = if others == 0 {
