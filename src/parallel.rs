@@ -75,15 +75,25 @@ pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
 /// `/proc/loadavg`), and the cores this process may use; `None` where the count cannot be read.
 fn runnable_and_cores() -> Option<(usize, usize)> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let s = std::fs::read_to_string("/proc/loadavg").ok()?;
-    let r = s
+    let r = runnable_in(&std::fs::read_to_string("/proc/loadavg").ok()?)?;
+    Some((r, cores))
+}
+
+/// The runnable tasks in the text of `/proc/loadavg` (`0.52 0.58 0.59 3/1022 4321`: the part
+/// before the slash of the fourth field).
+fn runnable_in(loadavg: &str) -> Option<usize> {
+    loadavg
         .split_whitespace()
         .nth(3)?
-        .split('/')
-        .next()?
+        .split_once('/')?
+        .0
         .parse()
-        .ok()?;
-    Some((r, cores))
+        .ok()
+}
+
+/// The run-queue wait in the text of `/proc/thread-self/schedstat` (`run wait slices`, ns).
+fn wait_in(schedstat: &str) -> Option<u64> {
+    schedstat.split_whitespace().nth(1)?.parse().ok()
 }
 
 /// The cores not busy with other work when a step starts: the cores this process may use less
@@ -105,8 +115,7 @@ fn idle_cores() -> usize {
 /// This thread's time waiting for a core while runnable (the second field of
 /// `/proc/thread-self/schedstat`, ns), and the moment it was read.
 fn run_queue_wait() -> Option<(std::time::Instant, u64)> {
-    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    let wait = s.split_whitespace().nth(1)?.parse().ok()?;
+    let wait = wait_in(&std::fs::read_to_string("/proc/thread-self/schedstat").ok()?)?;
     Some((std::time::Instant::now(), wait))
 }
 
@@ -223,5 +232,27 @@ mod tests {
         });
         rx.recv_timeout(std::time::Duration::from_secs(120))
             .expect("on_workers did not return within 120 s");
+    }
+
+    /// The load and wait counts are read from the kernel's text, and anything else (a missing
+    /// field, a word where a number belongs) reads as unknown, which leaves the helpers on.
+    #[test]
+    fn load_and_wait_counts_parse_or_read_as_unknown() {
+        assert_eq!(runnable_in("0.52 0.58 0.59 3/1022 4321\n"), Some(3));
+        assert_eq!(runnable_in("1.13 1.45 1.34 1/114 22936"), Some(1));
+        assert_eq!(runnable_in("1.13 1.45 1.34"), None);
+        assert_eq!(runnable_in("1.13 1.45 1.34 x/114 1"), None);
+        assert_eq!(runnable_in("1.13 1.45 1.34 7 1"), None);
+        assert_eq!(runnable_in(""), None);
+        assert_eq!(wait_in("262807 1500 12\n"), Some(1500));
+        assert_eq!(wait_in("262807"), None);
+        assert_eq!(wait_in("262807 -3 1"), None);
+        // On this machine's kernel both files exist and parse (the helpers' checks then work).
+        if std::path::Path::new("/proc/loadavg").exists() {
+            assert!(runnable_and_cores().is_some_and(|(r, c)| r >= 1 && c >= 1));
+        }
+        if std::path::Path::new("/proc/thread-self/schedstat").exists() {
+            assert!(run_queue_wait().is_some());
+        }
     }
 }
