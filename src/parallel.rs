@@ -11,8 +11,8 @@
 //! −20 ms per step. Results do not change: every reduction is ordered by row chunks, not by
 //! threads.
 //!
-//! Inside the step the other workers are kept awake (`keep_awake`) where the machine has
-//! cores to spare (`idle_cores`): an idle rayon worker goes to sleep after a few dozen empty
+//! Inside the step the other workers are kept awake (`keep_awake`) while no other program
+//! waits for their cores (`crowded`): an idle rayon worker goes to sleep after a few dozen empty
 //! searches for work (tens of microseconds), and the next parallel loop then wakes it by a
 //! system call, which on a virtual machine costs tens of microseconds more on both sides. A
 //! step has several hundred loops separated by short serial stretches, so without the helpers
@@ -50,15 +50,10 @@ pub fn copy_to_vec<T: Copy + Send + Sync + Default>(src: &[T], dst: &mut Vec<T>)
 }
 
 /// Runs `f` on a worker thread of the current rayon pool (on the calling thread if it is
-/// already one) and returns its result, with as many of the pool's other workers kept awake
-/// (`keep_awake`) until `f` returns as the machine has idle cores for (`idle_cores`).
+/// already one) and returns its result, with the pool's other workers kept awake
+/// (`keep_awake`) until `f` returns.
 pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    let others = rayon::current_num_threads().saturating_sub(1);
-    let helpers = if others == 0 {
-        0
-    } else {
-        others.min(idle_cores())
-    };
+    let helpers = rayon::current_num_threads().saturating_sub(1);
     let done = AtomicBool::new(false);
     rayon::scope(|s| {
         for _ in 0..helpers {
@@ -71,45 +66,9 @@ pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     })
 }
 
-/// The tasks runnable on the machine now, this thread included (the fourth field of
-/// `/proc/loadavg`), and the cores this process may use; `None` where the count cannot be read.
-fn runnable_and_cores() -> Option<(usize, usize)> {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let r = runnable_in(&std::fs::read_to_string("/proc/loadavg").ok()?)?;
-    Some((r, cores))
-}
-
-/// The runnable tasks in the text of `/proc/loadavg` (`0.52 0.58 0.59 3/1022 4321`: the part
-/// before the slash of the fourth field).
-fn runnable_in(loadavg: &str) -> Option<usize> {
-    loadavg
-        .split_whitespace()
-        .nth(3)?
-        .split_once('/')?
-        .0
-        .parse()
-        .ok()
-}
-
 /// The run-queue wait in the text of `/proc/thread-self/schedstat` (`run wait slices`, ns).
 fn wait_in(schedstat: &str) -> Option<u64> {
     schedstat.split_whitespace().nth(1)?.parse().ok()
-}
-
-/// The cores not busy with other work when a step starts: the cores this process may use less
-/// the tasks runnable besides the calling thread, plus one, so that one passing task does not
-/// count. A helper keeps a core busy: where other programs wait for the cores (a second
-/// simulation on the same machine, say) it would take their time, so it is spawned only onto
-/// an idle core, and it ends when its thread has to wait for a core during the step
-/// ([`keep_awake`]). Measured with two `mps bench wedge-tilt0` runs at once on 2 cores
-/// (BENCHMARKS.md): 229–236 ms per step each with a helper on every step whatever the load,
-/// 109–111 ms with these two checks, 104–121 ms with no helper at all. Where the count cannot
-/// be read, every worker gets a helper.
-fn idle_cores() -> usize {
-    match runnable_and_cores() {
-        Some((r, cores)) => (cores + 1).saturating_sub(r),
-        None => usize::MAX,
-    }
 }
 
 /// This thread's time waiting for a core while runnable (the second field of
@@ -127,7 +86,13 @@ thread_local! {
 
 /// Whether the helper on this thread has been kept from its core since its last look: its
 /// run-queue wait grew by more than a tenth of the time passed, which happens when other
-/// programs want the cores. The helper's own searching costs nobody anything otherwise.
+/// programs want the cores. A helper keeps its core busy: that costs nothing while the core
+/// would idle, but where other programs wait for the cores (a second simulation on the same
+/// machine, say) it takes their time, so it then ends for the rest of the step. Measured with
+/// two `mps bench wedge-tilt0` runs at once on 2 cores (BENCHMARKS.md): 229–236 ms per step
+/// each with helpers that never end; with this check 97–123 ms, and with no helpers 100–122
+/// ms, in four such experiments each. Where the wait cannot be read, the helpers run to the
+/// step's end.
 fn crowded() -> bool {
     let Some(now) = run_queue_wait() else {
         return false;
@@ -146,7 +111,7 @@ const IDLE_SEARCHES: usize = 64;
 
 /// Hand-backs of [`keep_awake`] between two looks at its thread's waiting for a core (about a
 /// millisecond of searching; a look costs some 10 µs).
-const LOAD_CHECK_EVERY: u32 = 64;
+const WAIT_CHECK_EVERY: u32 = 64;
 
 /// Looks for work as an idle worker does (stealing and running any it finds) until
 /// [`IDLE_SEARCHES`] searches in a row found none, then, unless `done` is set, spawns itself
@@ -154,9 +119,10 @@ const LOAD_CHECK_EVERY: u32 = 64;
 /// it returns to rayon's own loop it finds the new copy in its local queue, or another idle
 /// worker steals it. Returning after a bounded time matters: a worker may run this while it
 /// waits for a job of its own further down its stack, and rayon checks for that job only
-/// between the jobs it runs. Every [`LOAD_CHECK_EVERY`] hand-backs it looks whether its thread
-/// had to wait for its core, and if so ends for the rest of the step ([`crowded`]). Which
-/// worker runs what does not change any result.
+/// between the jobs it runs. At its first hand-back in a step and every
+/// [`WAIT_CHECK_EVERY`] after, it looks whether its thread had to wait for its core, and if so
+/// ends for the rest of the step ([`crowded`]). Which worker runs what does not change any
+/// result.
 fn keep_awake<'s>(s: &rayon::Scope<'s>, done: &'s AtomicBool, round: u32) {
     let mut idle = 0;
     while idle < IDLE_SEARCHES {
@@ -171,7 +137,7 @@ fn keep_awake<'s>(s: &rayon::Scope<'s>, done: &'s AtomicBool, round: u32) {
         }
     }
     let round = round + 1;
-    if round.is_multiple_of(LOAD_CHECK_EVERY) && crowded() {
+    if (round == 1 || round.is_multiple_of(WAIT_CHECK_EVERY)) && crowded() {
         return;
     }
     if !done.load(Ordering::Acquire) {
@@ -234,23 +200,15 @@ mod tests {
             .expect("on_workers did not return within 120 s");
     }
 
-    /// The load and wait counts are read from the kernel's text, and anything else (a missing
-    /// field, a word where a number belongs) reads as unknown, which leaves the helpers on.
+    /// The wait count is read from the kernel's text, and anything else (a missing field, a
+    /// word where a number belongs) reads as unknown, which leaves the helpers on.
     #[test]
-    fn load_and_wait_counts_parse_or_read_as_unknown() {
-        assert_eq!(runnable_in("0.52 0.58 0.59 3/1022 4321\n"), Some(3));
-        assert_eq!(runnable_in("1.13 1.45 1.34 1/114 22936"), Some(1));
-        assert_eq!(runnable_in("1.13 1.45 1.34"), None);
-        assert_eq!(runnable_in("1.13 1.45 1.34 x/114 1"), None);
-        assert_eq!(runnable_in("1.13 1.45 1.34 7 1"), None);
-        assert_eq!(runnable_in(""), None);
+    fn wait_counts_parse_or_read_as_unknown() {
         assert_eq!(wait_in("262807 1500 12\n"), Some(1500));
         assert_eq!(wait_in("262807"), None);
         assert_eq!(wait_in("262807 -3 1"), None);
-        // On this machine's kernel both files exist and parse (the helpers' checks then work).
-        if std::path::Path::new("/proc/loadavg").exists() {
-            assert!(runnable_and_cores().is_some_and(|(r, c)| r >= 1 && c >= 1));
-        }
+        assert_eq!(wait_in(""), None);
+        // On this machine's kernel the file exists and parses (the helpers' check then works).
         if std::path::Path::new("/proc/thread-self/schedstat").exists() {
             assert!(run_queue_wait().is_some());
         }

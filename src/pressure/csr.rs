@@ -148,7 +148,8 @@ impl Csr {
 /// [`UpperTriangle`] for CG's products. Measured (BENCHMARKS.md): at 1.56 million entries
 /// (the mid-impact wedge step, 121 698 unknowns) the matrix stays in cache and the product
 /// through the upper triangle is no faster, while writing it costs 3–4 ms per step; at 6
-/// million (the dam break at l0 = 0.0025 m) the PPE solve is 30–50 ms per step faster.
+/// million (the dam break at l0 = 0.0025 m) the PPE solve is 37–67 ms per step faster (three
+/// interleaved pairs).
 pub const UPPER_MIN_ENTRIES: usize = 3_000_000;
 
 /// Rows per block of [`UpperTriangle`]'s product (a multiple of [`ROW_CHUNK`]). A block's rows
@@ -199,15 +200,10 @@ impl UpperTriangle {
 
     /// Lays out rows of `lens[i]` upper entries (`start`), sizing the arrays; the writer then
     /// fills them through [`UpperTriangle::parts_mut`] and calls [`UpperTriangle::finish`].
-    pub fn layout(&mut self, lens: &[u32]) {
+    pub fn layout(&mut self, lens: &[usize]) {
         let n = lens.len();
-        self.start.resize(n + 1, 0);
-        self.start[0] = 0;
-        let mut total = 0;
-        for (s, &l) in self.start[1..].iter_mut().zip(lens) {
-            total += l as usize;
-            *s = total;
-        }
+        row_offsets(lens, &mut self.start);
+        let total = self.start[n];
         self.diag.resize(n, 0.0);
         self.cols.resize(total, 0);
         self.vals.resize(total, 0.0);
@@ -250,8 +246,8 @@ impl UpperTriangle {
     /// exact in `f32`; if not, `self` is left empty (and so is never used for `a`).
     pub fn assign(&mut self, a: &Csr) -> bool {
         let n = a.nrows;
-        let lens: Vec<u32> = (0..n)
-            .map(|i| a.row(i).0.iter().filter(|&&j| j as usize > i).count() as u32)
+        let lens: Vec<usize> = (0..n)
+            .map(|i| a.row(i).0.iter().filter(|&&j| j as usize > i).count())
             .collect();
         self.layout(&lens);
         let mut exact = true;

@@ -201,21 +201,18 @@ pub fn assemble(
         }
     }
     let dirichlet_neighbors = &*dirichlet_neighbors;
-    // The upper triangle's row lengths too: the unknowns are numbered in particle order, so a
-    // column above the diagonal is a neighbour with a higher particle index.
-    let (lens, lens_up): (Vec<usize>, Vec<u32>) = particle_of
+    let lens: Vec<usize> = particle_of
         .par_iter()
         .with_min_len(1024)
         .map(|&ip| {
             let i = ip as usize;
             if free(i) {
-                let [d, d_up] = dirichlet_neighbors[i];
-                (1 + (nb.entering[i] - d) as usize, nb.entering_up[i] - d_up)
+                1 + (nb.entering[i] - dirichlet_neighbors[i][0]) as usize
             } else {
-                (1, 0)
+                1
             }
         })
-        .unzip();
+        .collect();
     debug_assert!(particle_of.iter().zip(&lens).all(|(&ip, &len)| {
         let i = ip as usize;
         len == if free(i) {
@@ -238,6 +235,20 @@ pub fn assemble(
     // The upper triangle, for a matrix large enough to gain from it (else it is left empty).
     let with_upper = nnz >= *upper_from;
     if with_upper {
+        // Its row lengths: the unknowns are numbered in particle order, so a column above the
+        // diagonal is an entering neighbour with a higher particle index.
+        let lens_up: Vec<usize> = particle_of
+            .par_iter()
+            .with_min_len(1024)
+            .map(|&ip| {
+                let i = ip as usize;
+                if free(i) {
+                    (nb.entering_up[i] - dirichlet_neighbors[i][1]) as usize
+                } else {
+                    0
+                }
+            })
+            .collect();
         upper.layout(&lens_up);
     } else {
         upper.clear();
