@@ -201,18 +201,23 @@ pub fn assemble(
         }
     }
     let dirichlet_neighbors = &*dirichlet_neighbors;
-    let lens: Vec<usize> = particle_of
-        .par_iter()
-        .with_min_len(1024)
-        .map(|&ip| {
-            let i = ip as usize;
-            if free(i) {
-                1 + (nb.entering[i] - dirichlet_neighbors[i][0]) as usize
-            } else {
-                1
-            }
-        })
-        .collect();
+    // Per row (in parallel): `diag` plus the free row's entering neighbours counted in
+    // `entering` less the Dirichlet ones counted in `dirichlet_neighbors[..][d]`.
+    let row_lengths = |entering: &[u32], d: usize, diag: usize| -> Vec<usize> {
+        particle_of
+            .par_iter()
+            .with_min_len(1024)
+            .map(|&ip| {
+                let i = ip as usize;
+                if free(i) {
+                    diag + (entering[i] - dirichlet_neighbors[i][d]) as usize
+                } else {
+                    diag
+                }
+            })
+            .collect()
+    };
+    let lens = row_lengths(&nb.entering, 0, 1);
     debug_assert!(particle_of.iter().zip(&lens).all(|(&ip, &len)| {
         let i = ip as usize;
         len == if free(i) {
@@ -237,19 +242,7 @@ pub fn assemble(
     if with_upper {
         // Its row lengths: the unknowns are numbered in particle order, so a column above the
         // diagonal is an entering neighbour with a higher particle index.
-        let lens_up: Vec<usize> = particle_of
-            .par_iter()
-            .with_min_len(1024)
-            .map(|&ip| {
-                let i = ip as usize;
-                if free(i) {
-                    (nb.entering_up[i] - dirichlet_neighbors[i][1]) as usize
-                } else {
-                    0
-                }
-            })
-            .collect();
-        upper.layout(&lens_up);
+        upper.layout(&row_lengths(&nb.entering_up, 1, 0));
     } else {
         upper.clear();
     }
