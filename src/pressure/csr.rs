@@ -152,17 +152,30 @@ impl Csr {
 /// interleaved pairs).
 pub const UPPER_MIN_ENTRIES: usize = 3_000_000;
 
-/// Rows per block of [`UpperTriangle`]'s product (a multiple of [`ROW_CHUNK`]). A block's rows
-/// reach the rows after it up to the matrix's bandwidth (about two rows of cells, some 8 000
-/// rows at 470 000 particles); those few are finished in a second pass, so blocks many times
-/// the bandwidth keep that pass short. The blocks do not depend on the number of threads.
-pub const UPPER_BLOCK: usize = 32 * ROW_CHUNK;
+/// The most rows in a block of [`UpperTriangle`]'s product. The rows are cut into the fewest
+/// blocks of at most this many rows, all of the same size (the last one a few rows shorter),
+/// so that the threads share them evenly: with blocks of a fixed size the last one is a
+/// fraction of the others, and at 465 000 rows (7.1 blocks of 65 536) one of two threads had 4
+/// full blocks to the other's 3.1 (the product 2.4–2.8 ms with blocks of at most 16 384 or
+/// 32 768 rows, against 3.1 ms; BENCHMARKS.md). A block's rows reach the rows after it up to
+/// the matrix's bandwidth (about two rows of cells); those are finished in a second pass. The
+/// blocks depend on the number of rows alone, not on the number of threads.
+pub const UPPER_BLOCK: usize = 8 * ROW_CHUNK;
+
+/// Rows per block of [`UpperTriangle`]'s product for `n` rows (see [`UPPER_BLOCK`]).
+fn upper_block_rows(n: usize) -> usize {
+    n.div_ceil(n.div_ceil(UPPER_BLOCK).max(1)).max(1)
+}
 
 /// A symmetric matrix as its diagonal (`f64`) and its strictly upper triangle (`f32`, exact):
 /// for the products of a matrix too large for the cache, which stream its entries from memory.
-/// Each pair of off-diagonal entries is stored once, in 8 bytes, where the matrix itself takes
-/// 12 bytes for each of the two: row i contributes `a_ij x_j` to `y_i` and `a_ij x_i` to `y_j` for
-/// every stored `j > i`. The rows are taken in blocks of [`UPPER_BLOCK`] in parallel; a block's
+/// Each pair of off-diagonal entries is stored once, in 6 bytes (its value, and its column as
+/// the offset `j − i − 1` in 16 bits), and each row's length in one byte, where the matrix
+/// itself takes 12 bytes for each of the two entries and 8 per row: row i contributes
+/// `a_ij x_j` to `y_i` and `a_ij x_i` to `y_j` for every stored `j > i`. What CG streams per
+/// iteration decides whether its working set stays in the cache (about 48 MB on the project's
+/// machine, BENCHMARKS.md); a matrix whose rows do not fit these widths (a row of more than 255
+/// upper entries, a column more than 65 536 rows past its row) is not held this way. The rows are taken in blocks of [`UPPER_BLOCK`] in parallel; a block's
 /// contributions to rows past its end go to a buffer of its own and are added, block by block
 /// in order, in a second pass over the rows they reach. Every sum is taken in an order fixed by
 /// the matrix and the blocks alone, so the product does not depend on the number of threads;
@@ -171,12 +184,16 @@ pub const UPPER_BLOCK: usize = 32 * ROW_CHUNK;
 pub struct UpperTriangle {
     /// The diagonal.
     diag: Vec<f64>,
-    /// Row starts of the upper entries (`nrows + 1`).
+    /// Row starts of the upper entries (`nrows + 1`), for the writer.
     start: Vec<usize>,
-    /// Columns of the upper entries, each greater than its row.
-    cols: Vec<u32>,
+    /// Row lengths, for the product.
+    lens: Vec<u8>,
+    /// Columns of the upper entries, as `j − i − 1` for an entry `(i, j)`.
+    offs: Vec<u16>,
     /// Values of the upper entries.
     vals: Vec<f32>,
+    /// Rows per block ([`upper_block_rows`]).
+    block: usize,
     /// Per block: how many rows past its end its entries reach.
     reach: Vec<usize>,
     /// The blocks' buffers for those rows, one after the other (kept from product to product).
@@ -193,25 +210,42 @@ impl UpperTriangle {
     pub fn clear(&mut self) {
         self.diag.clear();
         self.start.clear();
-        self.cols.clear();
+        self.lens.clear();
+        self.offs.clear();
         self.vals.clear();
         self.reach.clear();
     }
 
-    /// Lays out rows of `lens[i]` upper entries (`start`), sizing the arrays; the writer then
-    /// fills them through [`UpperTriangle::parts_mut`] and calls [`UpperTriangle::finish`].
-    pub fn layout(&mut self, lens: &[usize]) {
+    /// Lays out rows of `lens[i]` upper entries (`start`), sizing the arrays, and returns true;
+    /// the writer then fills them through [`UpperTriangle::parts_mut`] (columns as
+    /// [`UpperTriangle::offset`]s) and calls [`UpperTriangle::finish`]. A row longer than 255
+    /// entries leaves `self` empty and returns false.
+    pub fn layout(&mut self, lens: &[usize]) -> bool {
         let n = lens.len();
+        self.lens.clear();
+        self.lens
+            .extend(lens.iter().map_while(|&l| u8::try_from(l).ok()));
+        if self.lens.len() != n {
+            self.clear();
+            return false;
+        }
         row_offsets(lens, &mut self.start);
         let total = self.start[n];
         self.diag.resize(n, 0.0);
-        self.cols.resize(total, 0);
+        self.offs.resize(total, 0);
         self.vals.resize(total, 0.0);
+        true
     }
 
-    /// The row starts, and the diagonal, columns and values to fill.
-    pub fn parts_mut(&mut self) -> (&[usize], &mut [f64], &mut [u32], &mut [f32]) {
-        (&self.start, &mut self.diag, &mut self.cols, &mut self.vals)
+    /// The row starts, and the diagonal, column offsets and values to fill.
+    pub fn parts_mut(&mut self) -> (&[usize], &mut [f64], &mut [u16], &mut [f32]) {
+        (&self.start, &mut self.diag, &mut self.offs, &mut self.vals)
+    }
+
+    /// The stored form of column `j` in row `i < j`, if it has one (`j − i − 1` < 2¹⁶).
+    #[inline]
+    pub fn offset(i: usize, j: usize) -> Option<u16> {
+        u16::try_from(j - i - 1).ok()
     }
 
     /// Sets row `i`'s diagonal.
@@ -222,18 +256,21 @@ impl UpperTriangle {
     /// Completes a filled layout: how far each block reaches past its end, and the buffers.
     pub fn finish(&mut self) {
         let n = self.diag.len();
-        let nblocks = n.div_ceil(UPPER_BLOCK);
-        let (start, cols) = (&self.start, &self.cols);
+        let block = upper_block_rows(n);
+        self.block = block;
+        let nblocks = n.div_ceil(block);
+        let (start, offs) = (&self.start, &self.offs);
         self.reach = (0..nblocks)
             .into_par_iter()
             .map(|b| {
-                let hi = ((b + 1) * UPPER_BLOCK).min(n);
-                let (s, e) = (start[b * UPPER_BLOCK], start[hi]);
-                let last = cols[s..e]
-                    .iter()
-                    .copied()
+                let (lo, hi) = (b * block, ((b + 1) * block).min(n));
+                let last = (lo..hi)
+                    .filter_map(|i| {
+                        let o = offs[start[i]..start[i + 1]].iter().max()?;
+                        Some(i + 2 + *o as usize)
+                    })
                     .max()
-                    .map_or(0, |j| j as usize + 1);
+                    .unwrap_or(0);
                 last.saturating_sub(hi)
             })
             .collect();
@@ -243,13 +280,16 @@ impl UpperTriangle {
 
     /// Makes `self` the upper triangle of the square matrix `a` (symmetric: not checked here,
     /// see [`UpperTriangle::is_copy_of`]) and returns true if its off-diagonal values are
-    /// exact in `f32`; if not, `self` is left empty (and so is never used for `a`).
+    /// exact in `f32` and its rows fit the stored widths; if not, `self` is left empty (and so
+    /// is never used for `a`).
     pub fn assign(&mut self, a: &Csr) -> bool {
         let n = a.nrows;
         let lens: Vec<usize> = (0..n)
             .map(|i| a.row(i).0.iter().filter(|&&j| j as usize > i).count())
             .collect();
-        self.layout(&lens);
+        if !self.layout(&lens) {
+            return false;
+        }
         let mut exact = true;
         for i in 0..n {
             let mut k = self.start[i];
@@ -258,9 +298,10 @@ impl UpperTriangle {
                 if j as usize == i {
                     self.diag[i] = v;
                 } else if j as usize > i {
-                    self.cols[k] = j;
+                    let o = UpperTriangle::offset(i, j as usize);
+                    self.offs[k] = o.unwrap_or(0);
                     self.vals[k] = v as f32;
-                    exact &= f64::from(v as f32) == v;
+                    exact &= f64::from(v as f32) == v && o.is_some();
                     k += 1;
                 }
             }
@@ -278,7 +319,7 @@ impl UpperTriangle {
     /// debug builds: it sorts every row.
     pub fn is_copy_of(&self, a: &Csr) -> bool {
         let n = a.nrows;
-        if self.diag.len() != n || self.start.len() != n + 1 {
+        if self.diag.len() != n || self.start.len() != n + 1 || self.lens.len() != n {
             return false;
         }
         let sorted_row = |m: &Csr, i: usize| {
@@ -296,12 +337,18 @@ impl UpperTriangle {
                     .zip(&trow)
                     .all(|(p, q)| p.0 == q.0 && p.1.to_bits() == q.1.to_bits());
             let mut mine: Vec<(u32, f64)> = (self.start[i]..self.start[i + 1])
-                .map(|k| (self.cols[k], f64::from(self.vals[k])))
+                .map(|k| {
+                    (
+                        (i + 1 + self.offs[k] as usize) as u32,
+                        f64::from(self.vals[k]),
+                    )
+                })
                 .collect();
             mine.sort_by_key(|e| e.0);
             let upper: Vec<(u32, f64)> = row.iter().copied().filter(|e| e.0 as usize > i).collect();
             let diag = row.iter().find(|e| e.0 as usize == i).map_or(0.0, |e| e.1);
             symmetric
+                && usize::from(self.lens[i]) == self.start[i + 1] - self.start[i]
                 && self.diag[i].to_bits() == diag.to_bits()
                 && mine.len() == upper.len()
                 && mine
@@ -332,20 +379,25 @@ impl UpperTriangle {
         }
         // Pass 1: each block's rows, with their gathers and their scatters within the block;
         // scatters past the block go to its buffer.
-        y.par_chunks_mut(UPPER_BLOCK)
+        let block = self.block;
+        y.par_chunks_mut(block)
             .zip(halos.par_iter_mut())
             .enumerate()
             .for_each(|(b, (ys, hs))| {
-                let lo = b * UPPER_BLOCK;
+                let lo = b * block;
                 let hi = lo + ys.len();
                 ys.fill(0.0);
                 hs.fill(0.0);
+                // The entries are walked by the row lengths from the block's first.
+                let mut s = self.start[lo];
                 for i in lo..hi {
                     let xi = x[i];
-                    let (s, e) = (self.start[i], self.start[i + 1]);
+                    let e = s + usize::from(self.lens[i]);
                     let mut g = [0.0f64; 2];
-                    for (k, (&j, &v)) in self.cols[s..e].iter().zip(&self.vals[s..e]).enumerate() {
-                        let (j, v) = (j as usize, f64::from(v));
+                    let (offs, vals) = (&self.offs[s..e], &self.vals[s..e]);
+                    s = e;
+                    for (k, (&o, &v)) in offs.iter().zip(vals).enumerate() {
+                        let (j, v) = (i + 1 + usize::from(o), f64::from(v));
                         g[k & 1] += v * x[j];
                         if j < hi {
                             ys[j - lo] += v * xi;
@@ -362,10 +414,10 @@ impl UpperTriangle {
         let reach = &self.reach;
         sum_by_chunks(y.par_chunks_mut(ROW_CHUNK), |base, ys| {
             let end = base + ys.len();
-            let block = base / UPPER_BLOCK;
-            for b in 0..block {
-                let hi = (b + 1) * UPPER_BLOCK;
-                let (from, to) = (base.max(hi), end.min(hi + reach[b]));
+            // The blocks that end before this chunk does (a chunk may span a block's end).
+            for (b, &reach) in reach.iter().enumerate().take(end.div_ceil(block) - 1) {
+                let hi = (b + 1) * block;
+                let (from, to) = (base.max(hi), end.min(hi + reach));
                 for r in from..to {
                     ys[r - base] += halos[b][r - hi];
                 }
@@ -530,12 +582,15 @@ mod tests {
     /// bits on 1, 2 and 3 threads.
     #[test]
     fn upper_triangle_products_match_the_matrix_on_any_thread_count() {
-        // 400² = 160 000 rows: three blocks, each reaching 400 rows into the next.
+        // 400² = 160 000 rows: ten blocks of 16 000 rows, each reaching 400 rows into the
+        // next; their ends fall inside the second pass's chunks of 2 048 rows.
         let a = grid(400);
         let mut u = UpperTriangle::default();
         assert!(u.assign(&a));
         assert!(u.is_copy_of(&a));
-        assert_eq!(u.reach, vec![400, 400, 0]);
+        assert_eq!(u.block, 16_000);
+        assert_eq!(u.reach, [vec![400; 9], vec![0]].concat());
+        assert_ne!(u.block % ROW_CHUNK, 0);
         let x: Vec<f64> = (0..a.ncols)
             .map(|i| ((i * 37 % 101) as f64 - 50.0) / 7.0)
             .collect();
@@ -578,6 +633,21 @@ mod tests {
         u.matvec(&[], &mut []);
     }
 
+    /// The fewest blocks of at most `UPPER_BLOCK` rows, all of one size but the last, which is
+    /// shorter by less than one row per block.
+    #[test]
+    fn upper_triangle_blocks_are_of_equal_size() {
+        for n in [1, 2, 16_383, 16_384, 16_385, 160_000, 464_802, 472_818] {
+            let b = upper_block_rows(n);
+            let blocks = n.div_ceil(b);
+            assert!(b <= UPPER_BLOCK, "n = {n}");
+            assert_eq!(blocks, n.div_ceil(UPPER_BLOCK), "n = {n}");
+            let last = n - (blocks - 1) * b;
+            assert!(last + blocks > b, "n = {n}: last block {last} of {b}");
+        }
+        assert_eq!(upper_block_rows(0), 1);
+    }
+
     #[test]
     fn upper_triangle_refuses_values_that_are_not_f32_numbers_and_asymmetry() {
         let mut a = grid(20);
@@ -591,6 +661,33 @@ mod tests {
         a.values[k] = -0.5;
         assert!(u.assign(&a));
         assert!(!u.is_copy_of(&a));
+    }
+
+    /// A column more than 65 536 rows past its row, or a row of more than 255 upper entries,
+    /// does not fit the stored widths: the triangle is left empty.
+    #[test]
+    fn upper_triangle_refuses_rows_wider_than_its_storage() {
+        let mut u = UpperTriangle::default();
+        let pair = |n: usize, j: usize| {
+            let mut t: Vec<(usize, usize, f64)> = (0..n).map(|i| (i, i, 2.0)).collect();
+            t.extend([(0, j, -1.0), (j, 0, -1.0)]);
+            Csr::from_triplets(n, n, &t)
+        };
+        assert!(u.assign(&pair(70_000, 65_536)));
+        assert!(u.is_copy_of(&pair(70_000, 65_536)));
+        assert_eq!(UpperTriangle::offset(0, 65_537), None);
+        assert!(!u.assign(&pair(70_000, 65_537)));
+        assert!(u.is_empty());
+        let star = |m: usize| {
+            let mut t: Vec<(usize, usize, f64)> = (0..=m).map(|i| (i, i, 2.0)).collect();
+            t.extend((1..=m).flat_map(|j| [(0, j, -1.0), (j, 0, -1.0)]));
+            Csr::from_triplets(m + 1, m + 1, &t)
+        };
+        assert!(u.assign(&star(255)));
+        assert!(!u.assign(&star(256)));
+        assert!(u.is_empty());
+        assert!(!u.layout(&[3, 256, 1]));
+        assert!(u.is_empty());
     }
 
     #[test]

@@ -238,14 +238,14 @@ pub fn assemble(
     rhs.resize(n, 0.0);
     anchored.resize(n, false);
     // The upper triangle, for a matrix large enough to gain from it (else it is left empty).
-    let with_upper = nnz >= *upper_from;
-    if with_upper {
-        // Its row lengths: the unknowns are numbered in particle order, so a column above the
-        // diagonal is an entering neighbour with a higher particle index.
-        upper.layout(&row_lengths(&nb.entering_up, 1, 0));
-    } else {
+    // Its row lengths: the unknowns are numbered in particle order, so a column above the
+    // diagonal is an entering neighbour with a higher particle index.
+    let with_upper = nnz >= *upper_from && upper.layout(&row_lengths(&nb.entering_up, 1, 0));
+    if !with_upper {
         upper.clear();
     }
+    // Set when a column lies too far past its row for the upper triangle's 16-bit offsets.
+    let too_far = std::sync::atomic::AtomicBool::new(false);
     let (ustart, udiag, ucols, uvals) = upper.parts_mut();
     // Pass 2: fill each chunk of rows (matrix and right-hand side) in its own disjoint piece of
     // the arrays, in parallel. A row is the diagonal, then the unknown neighbours in list order,
@@ -346,7 +346,11 @@ pub fn assemble(
                         cols[at + len] = code;
                         vals[at + len] = -w;
                         if with_upper && code as usize > row {
-                            ucols[ku] = code;
+                            ucols[ku] =
+                                UpperTriangle::offset(row, code as usize).unwrap_or_else(|| {
+                                    too_far.store(true, std::sync::atomic::Ordering::Relaxed);
+                                    0
+                                });
                             uvals[ku] = -w as f32;
                             ku += 1;
                         }
@@ -369,8 +373,12 @@ pub fn assemble(
     );
     debug_assert!(*anchored == anchored_rows(m));
     let pinned_rows = pin_floating_groups(m, anchored);
-    // A pinned row's diagonal, its first entry, changed: the upper triangle follows.
-    if with_upper {
+    // A pinned row's diagonal, its first entry, changed: the upper triangle follows. If a column
+    // did not fit its offset, the matrix is multiplied as it is.
+    let with_upper = with_upper && !too_far.into_inner();
+    if !with_upper {
+        upper.clear();
+    } else {
         for &i in &pinned_rows {
             debug_assert_eq!(m.indices[m.indptr[i]] as usize, i, "diagonal first");
             upper.set_diag(i, m.values[m.indptr[i]]);
