@@ -452,6 +452,65 @@ pub fn sweep_table(rows: &[SweepRow]) -> String {
     s
 }
 
+/// The sweep's figure: the median step against the number of particles on logarithmic axes,
+/// one line per thread count (so that the growth with N is the slope, and the speed-up of
+/// more threads the gap between the lines), under a dashed line proportional to N through the
+/// smallest case of the last thread count for reference (the first of the chart's lines).
+pub fn sweep_chart(rows: &[SweepRow]) -> crate::plot::Chart {
+    use crate::plot::{Chart, GREY, Line, LineStyle};
+    let case = rows
+        .iter()
+        .find_map(|r| r.runs.first())
+        .map_or("benchmark", |r| r.case.as_str());
+    let mut chart = Chart::new(
+        &format!("{case}: median time step against N"),
+        "particles N",
+        "median step (ms)",
+    );
+    chart.x_log = true;
+    chart.y_log = true;
+    chart.point_markers = true;
+    let mut last: Vec<(f64, f64)> = Vec::new();
+    for t in dedup(rows.iter().map(|r| r.point.threads)) {
+        let mut points: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.point.threads == t)
+            .filter_map(|r| Some((r.runs.first()?.particles as f64, r.median_step_ms())))
+            .collect();
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let Some(threads) = rows
+            .iter()
+            .find(|r| r.point.threads == t)
+            .and_then(|r| r.runs.first())
+            .map(|r| r.threads)
+        else {
+            continue;
+        };
+        let label = if threads == 1 {
+            "1 thread".to_string()
+        } else {
+            format!("{threads} threads")
+        };
+        chart.push(&label, points.clone());
+        last = points;
+    }
+    if let (Some(&(n0, t0)), Some(&(n1, _))) = (last.first(), last.last())
+        && n1 > n0
+    {
+        // Drawn first, under the measured points.
+        chart.lines.insert(
+            0,
+            Line {
+                label: "proportional to N".into(),
+                points: vec![(n0, t0), (n1, t0 * n1 / n0)],
+                color: GREY,
+                style: LineStyle::Dashed,
+            },
+        );
+    }
+    chart
+}
+
 /// The distinct values of `it`, in first-seen order.
 fn dedup<T: PartialEq>(it: impl Iterator<Item = T>) -> Vec<T> {
     let mut out = Vec::new();

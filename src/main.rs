@@ -123,6 +123,10 @@ enum Command {
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
+        /// Draw a sweep's median step against the number of particles, one line per thread
+        /// count, into this PNG file (after the table is printed).
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
     },
     /// Redraw the plots and snapshots of an output directory into DIR/plots (no rerun).
     Plot {
@@ -300,6 +304,7 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
             threads,
             rounds,
             json,
+            plot,
         } => {
             if let Some(x) = l0.iter().find(|x| !positive(**x)) {
                 return Err(bad(format!("--l0 must be positive, got {x}")));
@@ -310,7 +315,28 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
             if rounds == 0 {
                 return Err(bad("--rounds must be at least 1".into()));
             }
-            if l0.len() > 1 || threads.len() > 1 || rounds > 1 {
+            let sweep = l0.len() > 1 || threads.len() > 1 || rounds > 1;
+            if let Some(p) = &plot {
+                if !sweep {
+                    return Err(bad(
+                        "--plot draws a sweep: give a list of --l0 or --threads, or --rounds above 1"
+                            .into(),
+                    ));
+                }
+                // Checked before the sweep runs, so that its minutes are not lost to a bad path.
+                let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+                if dir.is_some_and(|d| !d.is_dir()) {
+                    return Err(bad(format!(
+                        "--plot {}: no directory {}",
+                        p.display(),
+                        dir.unwrap_or(p).display()
+                    )));
+                }
+                if p.is_dir() {
+                    return Err(bad(format!("--plot {} is a directory", p.display())));
+                }
+            }
+            if sweep {
                 // A sweep: the case is checked here at every spacing, then each run is a child
                 // process.
                 let base = mps::bench::bench_case(case.as_deref()).map_err(bad)?;
@@ -355,6 +381,14 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                         println!("{}", serde_json::to_string_pretty(&rows).unwrap());
                     } else {
                         print!("{}", mps::bench::sweep_table(&rows));
+                    }
+                    if let Some(p) = &plot {
+                        match mps::bench::sweep_chart(&rows).render().save(p) {
+                            Ok(()) => eprintln!("mps: figure in {}", p.display()),
+                            // The sweep's own error, if any, is the one returned.
+                            Err(e) if error.is_none() => return Err((3, e)),
+                            Err(e) => eprintln!("error: {e}"),
+                        }
                     }
                 }
                 return error.map_or(Ok(()), |e| Err((3, e)));

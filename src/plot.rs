@@ -977,6 +977,8 @@ pub struct Chart {
     pub y_range: Option<(f64, f64)>,
     /// A logarithmic horizontal axis (points with x ≤ 0 are left out).
     pub x_log: bool,
+    /// A logarithmic vertical axis (points with y ≤ 0 are left out).
+    pub y_log: bool,
     /// Mark every data point with a dot, besides the line through them.
     pub point_markers: bool,
     /// Image width in pixels.
@@ -1000,6 +1002,7 @@ impl Chart {
             x_range: None,
             y_range: None,
             x_log: false,
+            y_log: false,
             point_markers: false,
             width: CHART_WIDTH,
             height: CHART_HEIGHT,
@@ -1023,7 +1026,10 @@ impl Chart {
         let (mut xr, mut yr) = ((f64::MAX, f64::MIN), (f64::MAX, f64::MIN));
         let inside = |x: f64| self.x_range.is_none_or(|(a, b)| x >= a && x <= b);
         for &(x, y) in self.lines.iter().flat_map(|l| l.points.iter()) {
-            if !(x.is_finite() && y.is_finite()) || (self.x_log && x <= 0.0) {
+            if !(x.is_finite() && y.is_finite())
+                || (self.x_log && x <= 0.0)
+                || (self.y_log && y <= 0.0)
+            {
                 continue;
             }
             xr = (xr.0.min(x), xr.1.max(x));
@@ -1054,6 +1060,12 @@ impl Chart {
             (None, false) => Scale::auto_to_max(xd.0, xd.1, 8),
         };
         let y = match self.y_range {
+            Some((a, b)) if self.y_log => Scale {
+                lo: a,
+                hi: b,
+                ..Scale::log(a, b)
+            },
+            None if self.y_log => Scale::log(yd.0, yd.1),
             Some((a, b)) => Scale::fixed(a, b, 6),
             None if self.integral_y() && yd.0 <= yd.1 && yd.1 - yd.0 < 6.0 => {
                 let lo = yd.0.floor();

@@ -417,6 +417,13 @@ fn a_benchmark_sweep_runs_every_configuration_and_refuses_bad_lists() {
         (&["--l0", "0.02,-0.01"][..], "--l0"),
         (&["--threads", "1,0"][..], "--threads"),
         (&["--rounds", "0", "--l0", "0.02,0.04"][..], "--rounds"),
+        // A figure needs a sweep, and a place to go.
+        (&["--plot", "bench.png"][..], "--plot"),
+        (
+            &["--l0", "0.02,0.04", "--plot", "/no/such/dir/bench.png"][..],
+            "--plot",
+        ),
+        (&["--l0", "0.02,0.04", "--plot", "/"][..], "--plot"),
     ] {
         let out = mps().arg("bench").args(args).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
@@ -427,9 +434,13 @@ fn a_benchmark_sweep_runs_every_configuration_and_refuses_bad_lists() {
     // Two spacings, two thread counts, two rounds of a short dam break: eight runs, one row
     // per configuration with both rounds, one growth line per thread count and one thread
     // ratio per spacing.
+    // The figure is a PNG of the chart's size.
+    let fig_dir = tmp("bench-figure");
+    let fig = fig_dir.join("sweep.png");
     let out = mps()
         .args(["bench", "dambreak", "--l0", "0.04,0.02", "--threads", "1,2"])
-        .args(["--rounds", "2", "--warmup", "1", "--steps", "2"])
+        .args(["--rounds", "2", "--warmup", "1", "--steps", "2", "--plot"])
+        .arg(&fig)
         .output()
         .unwrap();
     assert!(
@@ -437,6 +448,15 @@ fn a_benchmark_sweep_runs_every_configuration_and_refuses_bad_lists() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let png = std::fs::read(&fig).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(&png[12..16], b"IHDR");
+    let be32 = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]) as usize;
+    assert_eq!(
+        (be32(&png[16..20]), be32(&png[20..24])),
+        (mps::plot::CHART_WIDTH, mps::plot::CHART_HEIGHT)
+    );
+    let _ = std::fs::remove_dir_all(&fig_dir);
     let table = String::from_utf8(out.stdout).unwrap();
     let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| 0.0")).collect();
     assert_eq!(rows.len(), 4, "{table}");

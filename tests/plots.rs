@@ -1231,3 +1231,82 @@ fn convergence_command_refuses_bad_lists_and_reports_failed_runs() {
     assert!(dir.join("study/convergence.png").is_file());
     fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A benchmark report of `particles` particles on `threads` threads with the given median step.
+fn bench_report(particles: usize, threads: usize, median_ms: f64) -> mps::bench::BenchReport {
+    let json = format!(
+        r#"{{"case": "dambreak", "particles": {particles}, "fluid": {particles}, "warmup": 1,
+        "steps": 4, "threads": {threads},
+        "ms_per_step": {{"neighbors": 1, "operators": 1, "ppe_assembly": 1, "ppe_solve": 1,
+        "rest": 1, "total": {median_ms}}},
+        "median_step_ms": {median_ms}, "ppe_setup_ms": 0.5, "ppe_iterations": 20.0,
+        "ppe_tolerance": 1e-8, "peak_memory_mb": 40.0, "accuracy": null}}"#
+    );
+    serde_json::from_str(&json).unwrap()
+}
+
+#[test]
+fn a_sweep_figure_draws_each_thread_count_against_n_on_log_axes() {
+    use mps::bench::{SweepPoint, SweepRow, sweep_chart};
+    // Two thread counts over three spacings, listed coarse to fine, two rounds each: a line is
+    // the median of its rounds at every N, in order of N.
+    let cases = [(0.01, 30_000), (0.005, 120_000), (0.0025, 480_000)];
+    let mut rows = Vec::new();
+    for (threads, per_particle) in [(1, 1.0e-3), (2, 0.55e-3)] {
+        for (l0, n) in cases {
+            let t = per_particle * n as f64;
+            rows.push(SweepRow {
+                point: SweepPoint {
+                    l0: Some(l0),
+                    threads: Some(threads),
+                },
+                runs: vec![
+                    bench_report(n, threads, t),
+                    bench_report(n, threads, 1.2 * t),
+                ],
+            });
+        }
+    }
+    let chart = sweep_chart(&rows);
+    assert!(chart.x_log && chart.y_log && chart.point_markers);
+    let labels: Vec<&str> = chart.lines.iter().map(|l| l.label.as_str()).collect();
+    assert_eq!(labels, ["proportional to N", "1 thread", "2 threads"]);
+    assert!(chart.title.contains("dambreak"), "{}", chart.title);
+    for (k, per_particle) in [(1, 1.0e-3), (2, 0.55e-3)] {
+        let want: Vec<(f64, f64)> = cases
+            .iter()
+            .map(|&(_, n)| (n as f64, 1.2 * per_particle * n as f64))
+            .collect();
+        let got = &chart.lines[k].points;
+        assert_eq!(got.len(), 3);
+        for (g, w) in got.iter().zip(&want) {
+            assert_eq!(g.0, w.0);
+            assert!((g.1 - w.1).abs() < 1e-9 * w.1, "{g:?} against {w:?}");
+        }
+    }
+    // The reference: through the smallest case of the last thread count, slope 1.
+    let r = &chart.lines[0].points;
+    assert_eq!(r[0], chart.lines[2].points[0]);
+    assert!((r[1].1 / r[0].1 - r[1].0 / r[0].0).abs() < 1e-12);
+    // Both axes cover the data; every data point is drawn in its line's colour.
+    let axes = chart.axes();
+    assert!(axes.x.log && axes.y.log);
+    assert!(axes.x.lo <= 30_000.0 && axes.x.hi >= 480_000.0);
+    assert!(axes.y.lo <= 0.55e-3 * 1.2 * 30_000.0 && axes.y.hi >= 1.2 * 480.0);
+    let canvas = chart.render();
+    let rgb = canvas.rgb();
+    for (k, line) in chart.lines.iter().enumerate().skip(1) {
+        for &(x, y) in &line.points {
+            let (px, py) = axes.pixel(x, y);
+            let at = 3 * (py as usize * canvas.width() + px as usize);
+            assert_eq!(
+                Rgb(rgb[at], rgb[at + 1], rgb[at + 2]),
+                PALETTE[k - 1],
+                "line {k} at N = {x}"
+            );
+        }
+    }
+    // A row without runs (a sweep stopped early) is left out.
+    rows[5].runs.clear();
+    assert_eq!(sweep_chart(&rows).lines[2].points.len(), 2);
+}
