@@ -480,8 +480,8 @@ pub fn sweep_chart(rows: &[SweepRow]) -> crate::plot::Chart {
         points.sort_by(|a, b| a.0.total_cmp(&b.0));
         let Some(threads) = rows
             .iter()
-            .find(|r| r.point.threads == t)
-            .and_then(|r| r.runs.first())
+            .filter(|r| r.point.threads == t)
+            .find_map(|r| r.runs.first())
             .map(|r| r.threads)
         else {
             continue;

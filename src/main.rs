@@ -324,12 +324,13 @@ fn dispatch(cmd: Command) -> Result<(), (u8, String)> {
                     ));
                 }
                 // Checked before the sweep runs, so that its minutes are not lost to a bad path.
-                let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
-                if dir.is_some_and(|d| !d.is_dir()) {
+                if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty())
+                    && !d.is_dir()
+                {
                     return Err(bad(format!(
                         "--plot {}: no directory {}",
                         p.display(),
-                        dir.unwrap_or(p).display()
+                        d.display()
                     )));
                 }
                 if p.is_dir() {

@@ -885,8 +885,10 @@ fn draw_frame(c: &mut Canvas, axes: &Axes, x_label: &str, y_label: &str) {
         let (px, _) = axes.pixel(v, axes.y.lo);
         c.fill_rect(Rect::new(px, a.y1, 1, TICK_LEN), BLACK);
         let s = axes.x.label(v);
+        let w = text_w(&s, TEXT_SCALE);
+        // Centred under its tick, but kept inside the image at the right end.
         c.text(
-            px - text_w(&s, TEXT_SCALE) / 2,
+            (px - w / 2).min(c.width() as i64 - w - 2),
             a.y1 + TICK_LEN + 6,
             &s,
             TEXT_SCALE,

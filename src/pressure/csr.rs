@@ -173,11 +173,12 @@ fn upper_block_rows(n: usize) -> usize {
 /// the offset `j − i − 1` in 16 bits), and each row's length in one byte, where the matrix
 /// itself takes 12 bytes for each of the two entries and 8 per row: row i contributes
 /// `a_ij x_j` to `y_i` and `a_ij x_i` to `y_j` for every stored `j > i`. What CG streams per
-/// iteration decides whether its working set stays in the cache (about 48 MB on the project's
-/// machine, BENCHMARKS.md); a matrix whose rows do not fit these widths (a row of more than 255
-/// upper entries, a column more than 65 536 rows past its row) is not held this way. The rows are taken in blocks of [`UPPER_BLOCK`] in parallel; a block's
-/// contributions to rows past its end go to a buffer of its own and are added, block by block
-/// in order, in a second pass over the rows they reach. Every sum is taken in an order fixed by
+/// iteration decides whether its working set stays in the cache (reads slow down beyond about
+/// 48 MB on the project's machine, BENCHMARKS.md); a matrix whose rows do not fit these widths
+/// (a row of more than 255 upper entries, a column more than 65 536 rows past its row) is not
+/// held this way. The rows are taken in parallel in blocks of at most [`UPPER_BLOCK`] rows; a
+/// block's contributions to rows past its end go to a buffer of its own and are added, block by
+/// block in order, in a second pass over the rows they reach. Every sum is taken in an order fixed by
 /// the matrix and the blocks alone, so the product does not depend on the number of threads;
 /// it is not that of [`Csr::matvec`] to the bit (the terms are added in another order).
 #[derive(Debug, Default)]
@@ -230,6 +231,8 @@ impl UpperTriangle {
             return false;
         }
         row_offsets(lens, &mut self.start);
+        // The blocks and their reach are those of the last `finish` until the next one.
+        self.reach.clear();
         let total = self.start[n];
         self.diag.resize(n, 0.0);
         self.offs.resize(total, 0);
@@ -267,7 +270,7 @@ impl UpperTriangle {
                 let last = (lo..hi)
                     .filter_map(|i| {
                         let o = offs[start[i]..start[i + 1]].iter().max()?;
-                        Some(i + 2 + *o as usize)
+                        Some(i + 2 + usize::from(*o))
                     })
                     .max()
                     .unwrap_or(0);
@@ -319,7 +322,11 @@ impl UpperTriangle {
     /// debug builds: it sorts every row.
     pub fn is_copy_of(&self, a: &Csr) -> bool {
         let n = a.nrows;
-        if self.diag.len() != n || self.start.len() != n + 1 || self.lens.len() != n {
+        if self.diag.len() != n
+            || self.start.len() != n + 1
+            || self.lens.len() != n
+            || self.reach.len() != n.div_ceil(self.block.max(1))
+        {
             return false;
         }
         let sorted_row = |m: &Csr, i: usize| {
@@ -339,7 +346,7 @@ impl UpperTriangle {
             let mut mine: Vec<(u32, f64)> = (self.start[i]..self.start[i + 1])
                 .map(|k| {
                     (
-                        (i + 1 + self.offs[k] as usize) as u32,
+                        (i + 1 + usize::from(self.offs[k])) as u32,
                         f64::from(self.vals[k]),
                     )
                 })
@@ -379,7 +386,8 @@ impl UpperTriangle {
         }
         // Pass 1: each block's rows, with their gathers and their scatters within the block;
         // scatters past the block go to its buffer.
-        let block = self.block;
+        // A triangle never finished has no blocks (nor rows to multiply).
+        let block = self.block.max(1);
         y.par_chunks_mut(block)
             .zip(halos.par_iter_mut())
             .enumerate()
@@ -631,6 +639,13 @@ mod tests {
         );
         assert!(u.assign(&Csr::with_capacity(0, 0, 0)));
         u.matvec(&[], &mut []);
+        UpperTriangle::default().matvec(&[], &mut []);
+        // Laid out and filled but not finished: not yet a copy (its blocks are not known).
+        let mut v = UpperTriangle::default();
+        assert!(v.assign(&small));
+        let lens: Vec<usize> = (0..small.nrows).map(|i| v.lens[i].into()).collect();
+        assert!(v.layout(&lens));
+        assert!(!v.is_copy_of(&small));
     }
 
     /// The fewest blocks of at most `UPPER_BLOCK` rows, all of one size but the last, which is

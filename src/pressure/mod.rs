@@ -246,7 +246,7 @@ pub fn assemble(
     }
     // Set when a column lies too far past its row for the upper triangle's 16-bit offsets.
     let too_far = std::sync::atomic::AtomicBool::new(false);
-    let (ustart, udiag, ucols, uvals) = upper.parts_mut();
+    let (ustart, udiag, uoffs, uvals) = upper.parts_mut();
     // Pass 2: fill each chunk of rows (matrix and right-hand side) in its own disjoint piece of
     // the arrays, in parallel. A row is the diagonal, then the unknown neighbours in list order,
     // written where they are met: no row buffer and no sort (sorting each row cost about 2 ms
@@ -256,7 +256,7 @@ pub fn assemble(
     let mut pieces = Vec::with_capacity(n / ROWS + 1);
     {
         let (mut cols, mut vals) = (&mut m.indices[..], &mut m.values[..]);
-        let (mut udiag, mut ucols, mut uvals) = (udiag, ucols, uvals);
+        let (mut udiag, mut uoffs, mut uvals) = (udiag, uoffs, uvals);
         let mut rhs_rest = &mut rhs[..];
         let mut anchored_rest = &mut anchored[..];
         let mut first = 0;
@@ -271,12 +271,12 @@ pub fn assemble(
                 (0, 0)
             };
             let (e, re) = std::mem::take(&mut udiag).split_at_mut(urows);
-            let (f, rf) = std::mem::take(&mut ucols).split_at_mut(ulen);
+            let (f, rf) = std::mem::take(&mut uoffs).split_at_mut(ulen);
             let (g, rg) = std::mem::take(&mut uvals).split_at_mut(ulen);
             let (c, rc) = std::mem::take(&mut rhs_rest).split_at_mut(last - first);
             let (d, rd) = std::mem::take(&mut anchored_rest).split_at_mut(last - first);
             pieces.push((first..last, (a, b), (e, f, g), (c, d)));
-            (cols, vals, udiag, ucols, uvals, rhs_rest, anchored_rest) =
+            (cols, vals, udiag, uoffs, uvals, rhs_rest, anchored_rest) =
                 (ra, rb, re, rf, rg, rc, rd);
             first = last;
         }
@@ -300,7 +300,7 @@ pub fn assemble(
     let column = &*column;
     let indptr = &m.indptr;
     pieces.into_par_iter().for_each(
-        |(rows, (cols, vals), (udiag, ucols, uvals), (rhs, anchored))| {
+        |(rows, (cols, vals), (udiag, uoffs, uvals), (rhs, anchored))| {
             let base = indptr[rows.start];
             let first = rows.start;
             let ubase = if with_upper { ustart[first] } else { 0 };
@@ -346,7 +346,7 @@ pub fn assemble(
                         cols[at + len] = code;
                         vals[at + len] = -w;
                         if with_upper && code as usize > row {
-                            ucols[ku] =
+                            uoffs[ku] =
                                 UpperTriangle::offset(row, code as usize).unwrap_or_else(|| {
                                     too_far.store(true, std::sync::atomic::Ordering::Relaxed);
                                     0
@@ -393,8 +393,8 @@ pub fn assemble(
 /// nearest `f32` (relative change ≤ 2⁻²⁴), everywhere the system reads it (off-diagonal −W_ij,
 /// the diagonal's sum, a wet dummy's right-hand side). The paper is silent on the precision of
 /// the matrix. Rounded this way its off-diagonal entries are `f32` numbers, so a large system's
-/// CG multiplies by an exact copy of its upper triangle in 8 bytes per pair instead of 2 × 12
-/// ([`csr::UpperTriangle`]; the speed of the products once the matrix outgrows the cache), and
+/// CG multiplies by an exact copy of its upper triangle in 6 bytes per pair (and 1 per row)
+/// instead of 2 × 12 ([`csr::UpperTriangle`]; the speed of the products once the matrix outgrows the cache), and
 /// the system stays exactly consistent: each diagonal is the `f64` sum of its row's rounded
 /// weights, so a row of the interior still sums to zero. Against the unrounded weights the
 /// solution moves by 0.3–1.3 × 10⁻⁸ of max |P| on six systems written by the wedge and dam-break

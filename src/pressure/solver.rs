@@ -95,7 +95,7 @@ fn nonzero_rhs(b: &[f64], x: &mut [f64]) -> Option<f64> {
 
 /// The matrix a solver multiplies by: a [`Csr`], read directly or, where the caller has one,
 /// through its upper triangle ([`UpperTriangle`]: each pair of off-diagonal entries stored
-/// once, in 8 instead of 2 × 12 bytes; the pressure system carries one when it is large, see
+/// once, in 6 instead of 2 × 12 bytes; the pressure system carries one when it is large, see
 /// [`crate::pressure::PressureSystem::operator`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Operator<'a> {
