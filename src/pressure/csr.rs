@@ -156,10 +156,10 @@ pub const UPPER_MIN_ENTRIES: usize = 3_000_000;
 /// blocks of at most this many rows, all of the same size (the last one a few rows shorter),
 /// so that the threads share them evenly: with blocks of a fixed size the last one is a
 /// fraction of the others, and at 465 000 rows (7.1 blocks of 65 536) one of two threads had 4
-/// full blocks to the other's 3.1 (the product 2.4–2.8 ms with blocks of at most 16 384 or
-/// 32 768 rows, against 3.1 ms; BENCHMARKS.md). A block's rows reach the rows after it up to
-/// the matrix's bandwidth (about two rows of cells); those are finished in a second pass. The
-/// blocks depend on the number of rows alone, not on the number of threads.
+/// full blocks to the other's 3.1 (the product alone 2.80–2.89 ms with the equal blocks,
+/// against 3.00–3.10 ms; BENCHMARKS.md). A block's rows reach the rows after it up to the
+/// matrix's bandwidth (about two rows of cells, some 1 000 rows there); those are finished in a
+/// second pass. The blocks depend on the number of rows alone, not on the number of threads.
 pub const UPPER_BLOCK: usize = 8 * ROW_CHUNK;
 
 /// Rows per block of [`UpperTriangle`]'s product for `n` rows (see [`UPPER_BLOCK`]).
