@@ -470,30 +470,26 @@ pub fn sweep_chart(rows: &[SweepRow]) -> crate::plot::Chart {
     chart.x_log = true;
     chart.y_log = true;
     chart.point_markers = true;
-    let mut last: Vec<(f64, f64)> = Vec::new();
     for t in dedup(rows.iter().map(|r| r.point.threads)) {
-        let mut points: Vec<(f64, f64)> = rows
+        let measured: Vec<&SweepRow> = rows
             .iter()
-            .filter(|r| r.point.threads == t)
-            .filter_map(|r| Some((r.runs.first()?.particles as f64, r.median_step_ms())))
+            .filter(|r| r.point.threads == t && !r.runs.is_empty())
             .collect();
-        points.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let Some(threads) = rows
-            .iter()
-            .filter(|r| r.point.threads == t)
-            .find_map(|r| r.runs.first())
-            .map(|r| r.threads)
-        else {
+        let Some(first) = measured.first() else {
             continue;
         };
-        let label = if threads == 1 {
-            "1 thread".to_string()
-        } else {
-            format!("{threads} threads")
+        let label = match first.runs[0].threads {
+            1 => "1 thread".to_string(),
+            n => format!("{n} threads"),
         };
-        chart.push(&label, points.clone());
-        last = points;
+        let mut points: Vec<(f64, f64)> = measured
+            .iter()
+            .map(|r| (r.runs[0].particles as f64, r.median_step_ms()))
+            .collect();
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        chart.push(&label, points);
     }
+    let last = chart.lines.last().map_or(&[][..], |l| &l.points[..]);
     if let (Some(&(n0, t0)), Some(&(n1, _))) = (last.first(), last.last())
         && n1 > n0
     {

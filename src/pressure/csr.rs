@@ -177,10 +177,11 @@ fn upper_block_rows(n: usize) -> usize {
 /// 48 MB on the project's machine, BENCHMARKS.md); a matrix whose rows do not fit these widths
 /// (a row of more than 255 upper entries, a column more than 65 536 rows past its row) is not
 /// held this way. The rows are taken in parallel in blocks of at most [`UPPER_BLOCK`] rows; a
-/// block's contributions to rows past its end go to a buffer of its own and are added, block by
-/// block in order, in a second pass over the rows they reach. Every sum is taken in an order fixed by
-/// the matrix and the blocks alone, so the product does not depend on the number of threads;
-/// it is not that of [`Csr::matvec`] to the bit (the terms are added in another order).
+/// block's contributions to rows past its end go to a buffer of its own and are added, block
+/// by block in order, in a second pass over the rows they reach. Every sum is taken in an order
+/// fixed by the matrix and the blocks alone, so the product does not depend on the number of
+/// threads; it is not that of [`Csr::matvec`] to the bit (the terms are added in another
+/// order).
 #[derive(Debug, Default)]
 pub struct UpperTriangle {
     /// The diagonal.
@@ -385,8 +386,8 @@ impl UpperTriangle {
             }
         }
         // Pass 1: each block's rows, with their gathers and their scatters within the block;
-        // scatters past the block go to its buffer.
-        // A triangle never finished has no blocks (nor rows to multiply).
+        // scatters past the block go to its buffer. (A triangle never finished has no blocks,
+        // nor rows to multiply.)
         let block = self.block.max(1);
         y.par_chunks_mut(block)
             .zip(halos.par_iter_mut())

@@ -241,9 +241,6 @@ pub fn assemble(
     // Its row lengths: the unknowns are numbered in particle order, so a column above the
     // diagonal is an entering neighbour with a higher particle index.
     let with_upper = nnz >= *upper_from && upper.layout(&row_lengths(&nb.entering_up, 1, 0));
-    if !with_upper {
-        upper.clear();
-    }
     // Set when a column lies too far past its row for the upper triangle's 16-bit offsets.
     let too_far = std::sync::atomic::AtomicBool::new(false);
     let (ustart, udiag, uoffs, uvals) = upper.parts_mut();
@@ -373,8 +370,9 @@ pub fn assemble(
     );
     debug_assert!(*anchored == anchored_rows(m));
     let pinned_rows = pin_floating_groups(m, anchored);
-    // A pinned row's diagonal, its first entry, changed: the upper triangle follows. If a column
-    // did not fit its offset, the matrix is multiplied as it is.
+    // A pinned row's diagonal, its first entry, changed: the upper triangle follows. Without
+    // one (a small system, or a row or column that did not fit its widths), the matrix is
+    // multiplied as it is.
     let with_upper = with_upper && !too_far.into_inner();
     if !with_upper {
         upper.clear();
@@ -394,7 +392,8 @@ pub fn assemble(
 /// the diagonal's sum, a wet dummy's right-hand side). The paper is silent on the precision of
 /// the matrix. Rounded this way its off-diagonal entries are `f32` numbers, so a large system's
 /// CG multiplies by an exact copy of its upper triangle in 6 bytes per pair (and 1 per row)
-/// instead of 2 × 12 ([`csr::UpperTriangle`]; the speed of the products once the matrix outgrows the cache), and
+/// instead of 2 × 12 ([`csr::UpperTriangle`]; the speed of the products once the matrix
+/// outgrows the cache), and
 /// the system stays exactly consistent: each diagonal is the `f64` sum of its row's rounded
 /// weights, so a row of the interior still sums to zero. Against the unrounded weights the
 /// solution moves by 0.3–1.3 × 10⁻⁸ of max |P| on six systems written by the wedge and dam-break
