@@ -371,8 +371,30 @@ fn describe(p: &SweepPoint) -> String {
     format!("{l0}, {t}")
 }
 
+/// `f(t_a, t_b)` of the median steps of `a` and `b` in the same round, for every round both
+/// have (runs of one round are made one after the other, so a slow spell of the machine
+/// touches both alike): its smallest value, median and largest value, or `None` with fewer
+/// than two such rounds. Beside the figure formed from the medians over the rounds, this
+/// shows how far the spells of a shared machine move it.
+fn per_round(a: &SweepRow, b: &SweepRow, f: impl Fn(f64, f64) -> f64) -> Option<(f64, f64, f64)> {
+    let mut v: Vec<f64> = a
+        .runs
+        .iter()
+        .zip(&b.runs)
+        .filter(|(x, y)| x.median_step_ms > 0.0 && y.median_step_ms > 0.0)
+        .map(|(x, y)| f(x.median_step_ms, y.median_step_ms))
+        .collect();
+    if v.len() < 2 {
+        return None;
+    }
+    v.sort_by(|p, q| p.total_cmp(q));
+    Some((v[0], median(v.clone()), v[v.len() - 1]))
+}
+
 /// The sweep's table, then the growth of the step's cost with N between consecutive spacings
-/// (for each thread count) and the speed-up over the first thread count (for each spacing).
+/// (for each thread count) and the speed-up over the first thread count (for each spacing),
+/// each from the medians over the rounds and, with two rounds or more, also round by round
+/// (its range and median, see [`per_round`]).
 pub fn sweep_table(rows: &[SweepRow]) -> String {
     use std::fmt::Write;
     let mut s = String::new();
@@ -414,16 +436,20 @@ pub fn sweep_table(rows: &[SweepRow]) -> String {
             if let (Some(a), Some(b)) = (find(w[0], t), find(w[1], t)) {
                 let (na, nb) = (a.runs[0].particles as f64, b.runs[0].particles as f64);
                 if na > 0.0 && nb != na && a.median_step_ms() > 0.0 {
-                    let e = (b.median_step_ms() / a.median_step_ms()).ln() / (nb / na).ln();
+                    let exponent = |ta: f64, tb: f64| (tb / ta).ln() / (nb / na).ln();
+                    let e = exponent(a.median_step_ms(), b.median_step_ms());
                     let _ = writeln!(
                         s,
-                        "growth {} -> {} particles ({}): median step x{:.2} for N x{:.2}, N^{:.2}",
+                        "growth {} -> {} particles ({}): median step x{:.2} for N x{:.2}, N^{:.2}{}",
                         a.runs[0].particles,
                         b.runs[0].particles,
                         describe(&b.point),
                         b.median_step_ms() / a.median_step_ms(),
                         nb / na,
-                        e
+                        e,
+                        per_round(a, b, exponent).map_or(String::new(), |(lo, mid, hi)| {
+                            format!("; round by round N^{lo:.2} to N^{hi:.2}, median N^{mid:.2}")
+                        })
                     );
                 }
             }
@@ -437,13 +463,16 @@ pub fn sweep_table(rows: &[SweepRow]) -> String {
                 {
                     let _ = writeln!(
                         s,
-                        "threads at {}: {} against {}: x{:.2} (median step {:.1} -> {:.1} ms)",
+                        "threads at {}: {} against {}: x{:.2} (median step {:.1} -> {:.1} ms){}",
                         describe_l0(l0),
                         b.runs[0].threads,
                         a.runs[0].threads,
                         a.median_step_ms() / b.median_step_ms(),
                         a.median_step_ms(),
-                        b.median_step_ms()
+                        b.median_step_ms(),
+                        per_round(a, b, |ta, tb| ta / tb).map_or(String::new(), |(lo, mid, hi)| {
+                            format!("; round by round x{lo:.2} to x{hi:.2}, median x{mid:.2}")
+                        })
                     );
                 }
             }

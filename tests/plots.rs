@@ -1246,6 +1246,85 @@ fn bench_report(particles: usize, threads: usize, median_ms: f64) -> mps::bench:
 }
 
 #[test]
+fn a_sweep_table_gives_growth_and_speed_up_round_by_round() {
+    use mps::bench::{SweepPoint, SweepRow, sweep_table};
+    // Two spacings on 1 and 2 threads, three rounds; N grows ×4. The middle round is a slow
+    // spell for the larger case on 2 threads.
+    let (n1, n2) = (30_000, 120_000);
+    let row = |l0, threads, n, times: &[f64]| SweepRow {
+        point: SweepPoint {
+            l0: Some(l0),
+            threads: Some(threads),
+        },
+        runs: times.iter().map(|&t| bench_report(n, threads, t)).collect(),
+    };
+    let rows = vec![
+        row(0.01, 1, n1, &[20.0, 22.0, 21.0]),
+        row(0.005, 1, n2, &[80.0, 88.0, 84.0]),
+        row(0.01, 2, n1, &[11.0, 12.0, 11.5]),
+        row(0.005, 2, n2, &[44.0, 96.0, 46.0]),
+    ];
+    let table = sweep_table(&rows);
+    let line = |start: &str| {
+        table
+            .lines()
+            .find(|l| l.starts_with(start))
+            .unwrap_or_else(|| panic!("no line {start}: {table}"))
+            .to_string()
+    };
+    let exp = |a: f64, b: f64| (b / a).ln() / 4f64.ln();
+    // 1 thread: every round grows as N, so the range is a point.
+    let g1 = line("growth 30000 -> 120000 particles (l0 = 0.005 m, 1 thread)");
+    assert!(
+        g1.ends_with("N^1.00; round by round N^1.00 to N^1.00, median N^1.00"),
+        "{g1}"
+    );
+    // 2 threads: the medians (11.5 ms, 46 ms) give N^1.00; the rounds 1.00, 1.00 and
+    // log4(96/12) = 1.50, whose median is 1.00.
+    let g2 = line("growth 30000 -> 120000 particles (l0 = 0.005 m, 2 threads)");
+    let want = format!(
+        "N^{:.2}; round by round N^{:.2} to N^{:.2}, median N^{:.2}",
+        exp(11.5, 46.0),
+        exp(11.0, 44.0),
+        exp(12.0, 96.0),
+        exp(11.5, 46.0)
+    );
+    assert!(g2.ends_with(&want), "{g2} against {want}");
+    // Speed-up of 2 threads over 1 at the larger spacing: 84 / 46 from the medians; the
+    // rounds 80/44, 88/96 and 84/46.
+    let t = line("threads at l0 = 0.005 m: 2 against 1");
+    let want = format!(
+        "x{:.2} (median step 84.0 -> 46.0 ms); round by round x{:.2} to x{:.2}, median x{:.2}",
+        84.0 / 46.0,
+        88.0 / 96.0,
+        84.0 / 46.0,
+        80.0 / 44.0
+    );
+    assert!(t.ends_with(&want), "{t} against {want}");
+    // One round: the figures from the medians alone.
+    let single: Vec<SweepRow> = rows
+        .iter()
+        .map(|r| SweepRow {
+            point: r.point,
+            runs: r.runs[..1].to_vec(),
+        })
+        .collect();
+    let table = sweep_table(&single);
+    assert!(!table.contains("round by round"), "{table}");
+    assert_eq!(
+        table.lines().filter(|l| l.starts_with("growth ")).count(),
+        2
+    );
+    assert_eq!(
+        table
+            .lines()
+            .filter(|l| l.starts_with("threads at "))
+            .count(),
+        2
+    );
+}
+
+#[test]
 fn a_sweep_figure_draws_each_thread_count_against_n_on_log_axes() {
     use mps::bench::{SweepPoint, SweepRow, sweep_chart};
     // Two thread counts over three spacings, listed coarse to fine, two rounds each: a line is
