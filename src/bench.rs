@@ -394,7 +394,7 @@ fn per_round(a: &SweepRow, b: &SweepRow, f: impl Fn(f64, f64) -> f64) -> Option<
 /// The sweep's table, then the growth of the step's cost with N between consecutive spacings
 /// (for each thread count) and the speed-up over the first thread count (for each spacing),
 /// each from the medians over the rounds and, with two rounds or more, also round by round
-/// (its range and median, see [`per_round`]).
+/// (the range and median over the rounds of the figure each round's two runs give).
 pub fn sweep_table(rows: &[SweepRow]) -> String {
     use std::fmt::Write;
     let mut s = String::new();
