@@ -3,6 +3,7 @@
 
 use crate::math::Real;
 use crate::particles::Particles;
+use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -111,35 +112,70 @@ impl Series {
     }
 }
 
-/// One array of a VTU frame: its VTK type, name, components and little-endian bytes.
-struct VtuArray {
+/// One array of a VTU frame: its VTK type, name and components, and how its little-endian
+/// bytes are written: `width` bytes per particle, `fill(first, dst)` writing those of the
+/// particles `first, first + 1, …` into `dst` (a whole number of particles).
+struct VtuArray<'a> {
     vtk_type: &'static str,
     name: &'static str,
     components: usize,
-    bytes: Vec<u8>,
+    width: usize,
+    fill: Fill<'a>,
 }
 
-impl VtuArray {
-    fn f64s(name: &'static str, components: usize, values: impl Iterator<Item = f64>) -> Self {
-        let bytes = values.flat_map(f64::to_le_bytes).collect();
+/// How a [`VtuArray`] writes the bytes of a run of particles from the first one's index.
+type Fill<'a> = Box<dyn Fn(usize, &mut [u8]) + Sync + 'a>;
+
+impl<'a> VtuArray<'a> {
+    /// `C` `Float64` components per particle, `value(k)`.
+    fn f64s<const C: usize>(
+        name: &'static str,
+        value: impl Fn(usize) -> [f64; C] + Sync + 'a,
+    ) -> Self {
         VtuArray {
             vtk_type: "Float64",
             name,
-            components,
-            bytes,
+            components: C,
+            width: 8 * C,
+            fill: Box::new(move |first, dst| {
+                for (k, e) in dst.chunks_exact_mut(8 * C).enumerate() {
+                    for (b, v) in e.chunks_exact_mut(8).zip(value(first + k)) {
+                        b.copy_from_slice(&v.to_le_bytes());
+                    }
+                }
+            }),
         }
     }
 
-    fn i32s(name: &'static str, values: impl Iterator<Item = i32>) -> Self {
-        let bytes = values.flat_map(i32::to_le_bytes).collect();
+    /// One `Int32` per particle, `value(k)`.
+    fn i32s(name: &'static str, value: impl Fn(usize) -> i32 + Sync + 'a) -> Self {
         VtuArray {
             vtk_type: "Int32",
             name,
             components: 1,
-            bytes,
+            width: 4,
+            fill: Box::new(move |first, dst| {
+                for (k, b) in dst.chunks_exact_mut(4).enumerate() {
+                    b.copy_from_slice(&value(first + k).to_le_bytes());
+                }
+            }),
+        }
+    }
+
+    /// The same `UInt8` for every particle.
+    fn u8s(name: &'static str, value: u8) -> Self {
+        VtuArray {
+            vtk_type: "UInt8",
+            name,
+            components: 1,
+            width: 1,
+            fill: Box::new(move |_, dst| dst.fill(value)),
         }
     }
 }
+
+/// Particles per task when a frame's arrays are written in parallel.
+const VTU_CHUNK: usize = 8192;
 
 /// Renders the particles as a VTK UnstructuredGrid (`.vtu`) of vertex cells, with point data
 /// `velocity`, `pressure`, `number_density`, `kind` (0 fluid, 1 wall, 2 dummy), `surface`
@@ -147,37 +183,35 @@ impl VtuArray {
 ///
 /// The arrays are stored as raw little-endian binary in the file's appended section (VTK's
 /// `format="appended"`, `encoding="raw"`, 64-bit block headers), as VTK's own writers do by
-/// default and as ParaView reads them: at 125 000 particles a frame is 8 MB written in
-/// milliseconds, against 19 MB and about 0.25 s for the same frame in ASCII, and the values
-/// are exact (no decimal rounding).
+/// default and as ParaView reads them: at 125 000 particles a frame is 11 MB, against about
+/// 19 MB and 0.25 s for the same frame in ASCII, and the values are exact (no decimal
+/// rounding). The file is formed in one buffer, each array written into its place by parallel
+/// chunks of particles: the run waits for this part of a frame (the writing to disk has its
+/// own thread, [`FrameIndex`]), 0.9–1.7 ms at 125 000 particles, against 11–16 ms when each
+/// array was collected byte by byte and then copied (BENCHMARKS.md).
 pub fn vtu(p: &Particles) -> Vec<u8> {
     let n = p.len();
-    let body = |b: &u32| {
-        if *b == crate::particles::NO_BODY {
+    let body = |b: u32| {
+        if b == crate::particles::NO_BODY {
             -1
         } else {
-            *b as i32
+            b as i32
         }
     };
     let point_data = [
-        VtuArray::f64s("velocity", 3, p.vel.iter().flat_map(|v| [v.x, v.y, 0.0])),
-        VtuArray::f64s("pressure", 1, p.p.iter().copied()),
-        VtuArray::f64s("number_density", 1, p.n.iter().copied()),
-        VtuArray::i32s("kind", p.kind.iter().map(|k| *k as i32)),
-        VtuArray::i32s("surface", p.surface.iter().map(|s| *s as i32)),
-        VtuArray::i32s("body", p.body.iter().map(body)),
-        VtuArray::i32s("id", p.id.iter().map(|i| *i as i32)),
+        VtuArray::f64s("velocity", |k| [p.vel[k].x, p.vel[k].y, 0.0]),
+        VtuArray::f64s("pressure", |k| [p.p[k]]),
+        VtuArray::f64s("number_density", |k| [p.n[k]]),
+        VtuArray::i32s("kind", |k| p.kind[k] as i32),
+        VtuArray::i32s("surface", |k| p.surface[k] as i32),
+        VtuArray::i32s("body", |k| body(p.body[k])),
+        VtuArray::i32s("id", |k| p.id[k] as i32),
     ];
-    let points = VtuArray::f64s("Points", 3, p.pos.iter().flat_map(|q| [q.x, q.y, 0.0]));
+    let points = VtuArray::f64s("Points", |k| [p.pos[k].x, p.pos[k].y, 0.0]);
     let cells = [
-        VtuArray::i32s("connectivity", (0..n).map(|k| k as i32)),
-        VtuArray::i32s("offsets", (1..=n).map(|k| k as i32)),
-        VtuArray {
-            vtk_type: "UInt8",
-            name: "types",
-            components: 1,
-            bytes: vec![1; n],
-        },
+        VtuArray::i32s("connectivity", |k| k as i32),
+        VtuArray::i32s("offsets", |k| k as i32 + 1),
+        VtuArray::u8s("types", 1),
     ];
     let mut xml = String::with_capacity(2048);
     let mut offset = 0usize;
@@ -190,7 +224,7 @@ pub fn vtu(p: &Particles) -> Vec<u8> {
             write!(xml, " NumberOfComponents=\"{}\"", a.components).unwrap();
         }
         writeln!(xml, " format=\"appended\" offset=\"{offset}\"/>").unwrap();
-        offset += 8 + a.bytes.len();
+        offset += 8 + n * a.width;
     };
     xml.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<UnstructuredGrid>\n");
     writeln!(xml, "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">").unwrap();
@@ -205,13 +239,23 @@ pub fn vtu(p: &Particles) -> Vec<u8> {
         tag(&mut xml, a, true);
     }
     xml.push_str("</Cells>\n</Piece>\n</UnstructuredGrid>\n<AppendedData encoding=\"raw\">\n_");
-    let mut out = Vec::with_capacity(xml.len() + offset + 64);
-    out.extend_from_slice(xml.as_bytes());
+    let trailer = b"\n</AppendedData>\n</VTKFile>\n";
+    // The whole file in one buffer: the XML, then each array's 8-byte length and its bytes,
+    // written in parallel chunks of particles straight into their place.
+    let mut out = vec![0u8; xml.len() + offset + trailer.len()];
+    let (head, mut rest) = out.split_at_mut(xml.len());
+    head.copy_from_slice(xml.as_bytes());
     for a in point_data.iter().chain([&points]).chain(&cells) {
-        out.extend_from_slice(&(a.bytes.len() as u64).to_le_bytes());
-        out.extend_from_slice(&a.bytes);
+        let len = n * a.width;
+        let (block, tail) = std::mem::take(&mut rest).split_at_mut(8 + len);
+        block[..8].copy_from_slice(&(len as u64).to_le_bytes());
+        block[8..]
+            .par_chunks_mut(VTU_CHUNK * a.width)
+            .enumerate()
+            .for_each(|(c, dst)| (a.fill)(c * VTU_CHUNK, dst));
+        rest = tail;
     }
-    out.extend_from_slice(b"\n</AppendedData>\n</VTKFile>\n");
+    rest.copy_from_slice(trailer);
     out
 }
 
