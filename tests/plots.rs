@@ -1311,16 +1311,12 @@ fn a_sweep_table_gives_growth_and_speed_up_round_by_round() {
         .collect();
     let table = sweep_table(&single);
     assert!(!table.contains("round by round"), "{table}");
+    // Still a growth line per thread count and a speed-up per spacing.
+    let starting = |prefix: &str| table.lines().filter(|l| l.starts_with(prefix)).count();
     assert_eq!(
-        table.lines().filter(|l| l.starts_with("growth ")).count(),
-        2
-    );
-    assert_eq!(
-        table
-            .lines()
-            .filter(|l| l.starts_with("threads at "))
-            .count(),
-        2
+        (starting("growth "), starting("threads at ")),
+        (2, 2),
+        "{table}"
     );
 }
 
