@@ -377,7 +377,7 @@ fn describe(p: &SweepPoint) -> String {
 /// than two such rounds. Beside the figure formed from the medians over the rounds, this
 /// shows how far the spells of a shared machine move it.
 fn per_round(a: &SweepRow, b: &SweepRow, f: impl Fn(f64, f64) -> f64) -> Option<(f64, f64, f64)> {
-    let mut v: Vec<f64> = a
+    let v: Vec<f64> = a
         .runs
         .iter()
         .zip(&b.runs)
@@ -387,8 +387,12 @@ fn per_round(a: &SweepRow, b: &SweepRow, f: impl Fn(f64, f64) -> f64) -> Option<
     if v.len() < 2 {
         return None;
     }
-    v.sort_by(|p, q| p.total_cmp(q));
-    Some((v[0], median(v.clone()), v[v.len() - 1]))
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+            (l.min(x), h.max(x))
+        });
+    Some((lo, median(v), hi))
 }
 
 /// The sweep's table, then the growth of the step's cost with N between consecutive spacings
