@@ -13,9 +13,10 @@
 //! listed in `dofs`; the others stay fixed. `prescribed` motion follows a given velocity.
 //!
 //! **Coupling** (documented choice; the paper does not state it): staggered. In the explicit part
-//! of the step the body moves with its velocity Vⁿ (r* = rⁿ + Δt Vⁿ for its particles, which carry
-//! the rigid velocity V + ω × (r − r_G) into the divergence and viscosity); after the pressure
-//! solve the force F^{n+1} at r* gives V^{n+1} = Vⁿ + Δt (g + F^{n+1}/M).
+//! of the step the body moves to Xⁿ⁺¹ = Xⁿ + Δt Vⁿ + ½ Δt² (g + Fⁿ/M) (its particles, which
+//! carry the rigid velocity V + ω × (r − r_G) into the divergence and viscosity, go with it;
+//! the ½ Δt² term makes a fall through air exact, see [`RigidBody::advance_position`]); after the
+//! pressure solve the force F^{n+1} at r* gives V^{n+1} = Vⁿ + Δt (g + F^{n+1}/M).
 //!
 //! **Force** (documented choice): the pressure integrated over the body's wall layer,
 //! F = −Σ_j P_j n_j Δs_j, with P_j the solved pressure of wall particle j, n_j the outward normal
@@ -348,10 +349,39 @@ impl RigidBody {
         Vector::new(a.1 + s * (b.1 - a.1), a.2 + s * (b.2 - a.2))
     }
 
-    /// Moves the body by one step with its current velocity (the explicit part).
-    pub fn advance_position(&mut self, dt: Real) {
-        self.x += dt * self.v;
-        self.theta += dt * self.omega;
+    /// Moves the body by one step (the explicit part): Xⁿ⁺¹ = Xⁿ + Δt Vⁿ + ½ Δt² Aⁿ and
+    /// θⁿ⁺¹ = θⁿ + Δt ωⁿ + ½ Δt² ω̇ⁿ for a free body, Aⁿ = g + Fⁿ/M and ω̇ⁿ = M_Gⁿ/I its
+    /// acceleration under the last step's force, in its free degrees of freedom; a prescribed
+    /// body moves with its velocity, Xⁿ⁺¹ = Xⁿ + Δt Vⁿ.
+    ///
+    /// The ½ Δt² Aⁿ term (a choice; the paper does not state its update) makes the fall through
+    /// air exact whatever the step, since the acceleration there is g: with Xⁿ + Δt Vⁿ alone the
+    /// body lags the exact fall by ½ g t Δt, which delays the entry of case 1 by 0.25 ms at the
+    /// paper's 0.5 ms step and by twice that at 1 ms. In the water it adds Δt²·|F|/(2M) per
+    /// step, about 2e-6 m at the step and force of an impact.
+    pub fn advance_position(&mut self, dt: Real, gravity: Vector) {
+        let half = 0.5 * dt * dt;
+        match &self.motion {
+            Motion::Free(dofs) => {
+                let a = gravity + (1.0 / self.mass) * self.force;
+                let mut dx = dt * self.v;
+                if dofs.contains(&Dof::X) {
+                    dx.x += half * a.x;
+                }
+                if dofs.contains(&Dof::Y) {
+                    dx.y += half * a.y;
+                }
+                self.x += dx;
+                self.theta += dt * self.omega;
+                if dofs.contains(&Dof::Rotation) {
+                    self.theta += half * self.moment / self.inertia;
+                }
+            }
+            Motion::Prescribed(_) => {
+                self.x += dt * self.v;
+                self.theta += dt * self.omega;
+            }
+        }
     }
 
     /// Updates the velocity from gravity and the force/moment at the end of the step ending at
@@ -407,6 +437,45 @@ pub fn place_particles(bodies: &[RigidBody], p: &mut Particles) {
         });
 }
 
+/// For each body, a lower bound on its distance to the nearest fluid particle: the distance
+/// from each fluid particle to the bounding box of the body's outline, at its least. The
+/// body's particles lie on and inside the outline, so none of them is nearer to any fluid
+/// particle than this; for a wedge above calm water it is the keel's height above the
+/// surface particles. A parallel minimum, exact in any order. Infinite without fluid.
+pub fn gaps_to_fluid(bodies: &[RigidBody], p: &Particles) -> Vec<Real> {
+    let boxes: Vec<[Real; 4]> = bodies
+        .iter()
+        .map(|b| {
+            b.world_outline().iter().fold(
+                [Real::MAX, Real::MAX, Real::MIN, Real::MIN],
+                |[x0, y0, x1, y1], q| [x0.min(q.x), y0.min(q.y), x1.max(q.x), y1.max(q.y)],
+            )
+        })
+        .collect();
+    let n = boxes.len();
+    (0..p.len())
+        .into_par_iter()
+        .with_min_len(crate::parallel::PARTICLES_PER_TASK)
+        .fold(
+            || vec![Real::INFINITY; n],
+            |mut m, i| {
+                if p.kind[i] == Kind::Fluid {
+                    let x = p.pos[i];
+                    for (g, [x0, y0, x1, y1]) in m.iter_mut().zip(&boxes) {
+                        let dx = (x0 - x.x).max(x.x - x1).max(0.0);
+                        let dy = (y0 - x.y).max(x.y - y1).max(0.0);
+                        *g = g.min(dx.hypot(dy));
+                    }
+                }
+                m
+            },
+        )
+        .reduce(
+            || vec![Real::INFINITY; n],
+            |a, b| a.iter().zip(&b).map(|(x, y)| x.min(*y)).collect(),
+        )
+}
+
 /// The pressure force and moment of the fluid on each body, integrated over its wall layer
 /// (see the module notes).
 pub fn pressure_forces(bodies: &mut [RigidBody], p: &Particles) {
@@ -451,23 +520,8 @@ mod tests {
     fn wetting_speed_follows_each_side_until_its_chine_wets() {
         // 30° wedge tilted by 20°: left side at 10°, right at 50°; B = 0.5 m.
         let outline = wedge_outline(30.0, 0.5, 20.0);
-        let mut b = RigidBody {
-            outline: outline.clone(),
-            keel: outline[0],
-            mass: 1.0,
-            inertia: 1.0,
-            cog_local: Vector::ZERO,
-            x: Vector::ZERO,
-            theta: 0.0,
-            v: Vector::new(0.0, -3.0),
-            omega: 0.0,
-            motion: Motion::Free(vec![Dof::Y]),
-            sensors: Vec::new(),
-            force: Vector::ZERO,
-            moment: 0.0,
-            elements: Vec::new(),
-            first_id: 0,
-        };
+        let mut b = test_body(outline.clone());
+        b.v = Vector::new(0.0, -3.0);
         let h = |q: Vector| (q - outline[0]).y;
         let (h_left, h_right) = (h(outline[2]), h(outline[1]));
         assert!(h_left < h_right);
@@ -489,6 +543,107 @@ mod tests {
         b.v = Vector::new(0.0, -3.0);
         b.theta = 10f64.to_radians();
         assert!((b.wetting_speed(0.05, 0.01) - c(FLAT_SIDE_DEG)).abs() < 1e-6);
+    }
+
+    /// A body of unit mass and inertia at rest at the origin, free to move vertically, its
+    /// keel the outline's first point.
+    fn test_body(outline: Vec<Vector>) -> RigidBody {
+        RigidBody {
+            keel: outline[0],
+            outline,
+            mass: 1.0,
+            inertia: 1.0,
+            cog_local: Vector::ZERO,
+            x: Vector::ZERO,
+            theta: 0.0,
+            v: Vector::ZERO,
+            omega: 0.0,
+            motion: Motion::Free(vec![Dof::Y]),
+            sensors: Vec::new(),
+            force: Vector::ZERO,
+            moment: 0.0,
+            elements: Vec::new(),
+            first_id: 0,
+        }
+    }
+
+    /// The 30° wedge of water's density, its centre of gravity at (1, 2) m.
+    fn falling_wedge() -> RigidBody {
+        let mut b = test_body(wedge_outline(30.0, 0.5, 0.0));
+        let (area, cog, polar) = polygon_properties(&b.outline);
+        (b.mass, b.inertia, b.cog_local) = (1000.0 * area, 1000.0 * polar, cog);
+        b.x = Vector::new(1.0, 2.0);
+        b
+    }
+
+    #[test]
+    fn a_fall_through_air_is_exact_at_any_step() {
+        let g = Vector::new(0.0, -9.8);
+        for (dt, steps) in [(0.0005, 640), (0.002, 160), (0.01, 32)] {
+            let mut b = falling_wedge();
+            for _ in 0..steps {
+                b.advance_position(dt, g);
+                b.advance_velocity(dt, 0.0, g);
+            }
+            let t = dt * steps as Real;
+            let drop = 2.0 - b.x.y;
+            assert!(
+                (drop - 0.5 * 9.8 * t * t).abs() < 1e-12,
+                "dt {dt}: fell {drop} m"
+            );
+            assert!((b.v.y + 9.8 * t).abs() < 1e-12);
+            assert_eq!(b.x.x, 1.0, "x is not a free degree of freedom");
+        }
+        // A prescribed body moves with its velocity alone.
+        let mut b = falling_wedge();
+        b.motion = Motion::Prescribed(vec![(0.0, 0.0, -1.0)]);
+        b.v = Vector::new(0.0, -1.0);
+        b.advance_position(0.01, g);
+        assert!((b.x.y - (2.0 - 0.01)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_gap_to_the_fluid_is_measured_to_the_bodys_box() {
+        let b = falling_wedge();
+        let keel = b.keel_world();
+        let mut p = Particles::default();
+        // Below the keel, beside the chine and inside the box's x range.
+        p.push(
+            Vector::new(keel.x, keel.y - 0.3),
+            Kind::Fluid,
+            crate::particles::NO_BODY,
+        );
+        p.push(
+            Vector::new(keel.x + 0.1, keel.y - 0.2),
+            Kind::Fluid,
+            crate::particles::NO_BODY,
+        );
+        let chine = b.to_world(b.outline[1]);
+        p.push(
+            Vector::new(chine.x + 0.15, chine.y),
+            Kind::Fluid,
+            crate::particles::NO_BODY,
+        );
+        // A wall particle nearer than all of them does not count.
+        p.push(
+            Vector::new(keel.x, keel.y - 0.01),
+            Kind::Wall,
+            crate::particles::NO_BODY,
+        );
+        let gap = gaps_to_fluid(std::slice::from_ref(&b), &p);
+        assert!((gap[0] - 0.15).abs() < 1e-12, "{gap:?}");
+        // The corner of the box: the diagonal distance.
+        p.push(
+            Vector::new(chine.x + 0.03, keel.y - 0.04),
+            Kind::Fluid,
+            crate::particles::NO_BODY,
+        );
+        let gap = gaps_to_fluid(std::slice::from_ref(&b), &p);
+        assert!((gap[0] - 0.05).abs() < 1e-12, "{gap:?}");
+        assert_eq!(
+            gaps_to_fluid(&[b], &Particles::default()),
+            vec![Real::INFINITY]
+        );
     }
 
     #[test]
@@ -525,7 +680,7 @@ impl crate::step::Coupling for Bodies {
             return;
         }
         for b in self.list.iter_mut() {
-            b.advance_position(dt);
+            b.advance_position(dt, self.gravity);
         }
         place_particles(&self.list, p);
     }

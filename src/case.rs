@@ -216,6 +216,21 @@ pub struct TimeSpec {
     /// `dt_max`: the largest step of `dt = "auto"` (s); default 0.0005.
     #[serde(default = "default_dt_max")]
     pub dt_max: Real,
+    /// `dt_max_air`: the largest step of `dt = "auto"` while every body is in the air, farther
+    /// from any fluid than r_e plus what it can travel in a step of `dt_max` (s); default
+    /// `dt_max`, the same limit in and out of the water. Within it the step is also limited by
+    /// the fluid's own Courant condition and so that no body comes within r_e of the fluid
+    /// (see `Simulation::next_dt`). Free bodies only: a prescribed body keeps `dt_max`.
+    ///
+    /// The water the body falls towards limits it. Still water is not quite still in this
+    /// method (docs/validation.md, "Still water"): a shear mode at the side walls grows in it,
+    /// and it grows faster at longer steps. Measured in water 1 m wide and 0.5 m deep over
+    /// 0.6 s at a fixed step, it blows up or grows several times faster from a step of about
+    /// 0.4·l0 s/m (4 ms at l0 = 0.01 m, 2 ms at 0.005 m, 1 ms at 0.0025 m), while at 0.2·l0 s/m
+    /// its kinetic energy follows that at the paper's 0.5 ms to within 20 % from 0.2 s on. Keep
+    /// `dt_max_air` to 0.2·l0 s/m or less. An `--l0` override scales it with l0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max_air: Option<Real>,
     /// `courant`: the Courant number |u|·dt/l0 that `dt = "auto"` aims at; default 0.2.
     #[serde(default = "default_courant")]
     pub courant: Real,
@@ -528,6 +543,13 @@ impl Case {
     /// included.
     pub fn apply(&mut self, o: &Overrides) -> Result<(), String> {
         if let Some(v) = o.l0 {
+            // The longest step that keeps still water stable is proportional to l0 (measured,
+            // see `TimeSpec::dt_max_air`): the air step keeps its fraction of it.
+            if let Some(air) = self.time.dt_max_air.as_mut()
+                && self.particles.l0 > 0.0
+            {
+                *air *= v / self.particles.l0;
+            }
             self.particles.l0 = v;
         }
         if let Some(v) = o.dt {
@@ -577,6 +599,15 @@ impl Case {
             positive("time.dt", dt)?;
         }
         positive("time.dt_max", t.dt_max)?;
+        if let Some(air) = t.dt_max_air {
+            positive("time.dt_max_air", air)?;
+            if air < t.dt_max {
+                return Err(format!(
+                    "time.dt_max_air ({air}) is shorter than time.dt_max ({})",
+                    t.dt_max
+                ));
+            }
+        }
         if !(t.courant.is_finite() && t.courant > 0.0 && t.courant <= 1.0) {
             return Err(format!(
                 "time.courant must be in (0, 1] (got {})",

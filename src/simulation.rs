@@ -395,7 +395,9 @@ impl Simulation {
     /// is in the water, of its spray root (Wagner's wetting speed, [`crate::body::RigidBody::wetting_speed`]),
     /// shortened to land on the end time in steps of at least about half that length. The spray
     /// root matters most: measured on the wedge, the impact pressure goes wrong when it crosses
-    /// more than about 0.4 l0 per step (see docs/validation.md).
+    /// more than about 0.4 l0 per step (see docs/validation.md). While every body is in the air
+    /// (`time.dt_max_air`, see `Simulation::air_step`) the bound is the air step in place of
+    /// dt_max, and the bodies' particles do not count.
     /// It depends only on the state, so a resumed run chooses the same steps.
     pub fn next_dt(&self) -> Real {
         let tm = &self.case.time;
@@ -404,7 +406,13 @@ impl Simulation {
         }
         let p = &self.particles;
         let n_full = 0.95 * self.stepper.reference.n0;
-        let near = self.bodies_near_fluid();
+        let air = self.air_step();
+        let cap = air.unwrap_or(tm.dt_max);
+        // In the air no body particle has fluid within reach: their speeds do not count.
+        let near = match air {
+            Some(_) => vec![false; self.bodies.list.len()],
+            None => self.bodies_near_fluid(),
+        };
         let interior = self.interior_test(n_full);
         let counts = |i: usize| match p.kind[i] {
             Kind::Fluid => interior(i),
@@ -435,9 +443,9 @@ impl Simulation {
             .map(|b| b.wetting_speed(surface, reach))
             .fold(umax, Real::max);
         let dt = if umax > 0.0 {
-            (tm.courant * l0 / umax).min(tm.dt_max)
+            (tm.courant * l0 / umax).min(cap)
         } else {
-            tm.dt_max
+            cap
         };
         // Land on the end time without a sliver of a step: the pressure of a projection step
         // scales with 1/dt where the velocity field is not yet compatible with a moving wall
@@ -452,6 +460,63 @@ impl Simulation {
             dt
         };
         dt.max(1e-6 * tm.dt_max)
+    }
+
+    /// With `time.dt_max_air` above `dt_max` and every body free and in the air, the longest
+    /// step the bodies allow, at most `dt_max_air`; `None` otherwise.
+    ///
+    /// In a step of length τ the gap between a body and the fluid closes by at most
+    /// s τ + ½ a τ², with s = |V| + |ω| R + u_f and a = |g| + |F|/M + (|M_G|/I + ω²) R: R the
+    /// largest distance of the body's outline from its centre of gravity, F and M_G the last
+    /// step's force and moment (zero in the air), u_f the speed of the fastest fluid particle.
+    /// A body is in the air when its gap ([`body::gaps_to_fluid`], a lower bound) exceeds the
+    /// reach of the neighbour lists, max(r_e, r_e,lap), by more than that closing in a step of
+    /// `dt_max`, and its step is then the longest τ that keeps the closing within the gap less
+    /// the reach. So nothing in the air comes within reach of the fluid during the step, the
+    /// body's fall is exact at any step ([`body::RigidBody::advance_position`]), and the step
+    /// shrinks towards `dt_max` as the body nears the water: the time spent falling through
+    /// air is set by the fluid's own Courant condition and `dt_max_air`.
+    fn air_step(&self) -> Option<Real> {
+        let tm = &self.case.time;
+        let cap = tm.dt_max_air.filter(|&c| c > tm.dt_max)?;
+        let bodies = &self.bodies.list;
+        if bodies.is_empty() {
+            return None;
+        }
+        let re = &self.stepper.reference;
+        let reach = re.re.max(re.re_lap);
+        let g = self.bodies.gravity.norm();
+        let p = &self.particles;
+        let gaps = body::gaps_to_fluid(bodies, p);
+        // The fluid may close the gap too, at up to its fastest particle's speed.
+        let u_fluid = (0..p.len())
+            .into_par_iter()
+            .with_min_len(PARTICLES_PER_TASK)
+            .filter(|&i| p.kind[i] == Kind::Fluid)
+            .map(|i| p.vel[i].norm())
+            .reduce(|| 0.0, Real::max);
+        let mut dt = cap;
+        for (b, gap) in bodies.iter().zip(gaps) {
+            if !matches!(b.motion, body::Motion::Free(_)) {
+                return None;
+            }
+            let r = b
+                .outline
+                .iter()
+                .map(|q| (*q - b.cog_local).norm())
+                .fold(0.0, Real::max);
+            let s = b.v.norm() + b.omega.abs() * r + u_fluid;
+            let a =
+                g + b.force.norm() / b.mass + (b.moment.abs() / b.inertia + b.omega * b.omega) * r;
+            let room = gap - reach;
+            if s * tm.dt_max + 0.5 * a * tm.dt_max * tm.dt_max >= room {
+                return None;
+            }
+            // The positive root of ½ a τ² + s τ = room, written without cancellation.
+            let tau = 2.0 * room / (s + (s * s + 2.0 * a * room).sqrt());
+            dt = dt.min(tau);
+        }
+        Some(dt)
     }
 
     /// For each body, whether its speed must limit the time step: it has a wall particle with a

@@ -223,14 +223,16 @@ fn results_are_identical_for_any_thread_count() {
 }
 
 /// A run resumed from a checkpoint gives a `series.csv` and frames identical to the bit to an
-/// uninterrupted run: the wedge case, whose state includes a moving body, with the preset's
-/// adaptive step (chosen from the state, so the resumed run must rebuild what it needs).
+/// uninterrupted run: a wedge moving at constant velocity, and a free-falling one whose
+/// checkpoints fall in the air phase (long steps held off the water) and in the water, each
+/// with the preset's adaptive step (chosen from the state, so the resumed run must rebuild
+/// what it needs).
 #[test]
 fn resumed_run_matches_uninterrupted_run() {
     use mps::simulation::RunOptions;
     let tmp = std::env::temp_dir().join(format!("mps-resume-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
-    let case = || {
+    let constant = || {
         let mut c = Case::load("wedge-constant-velocity").unwrap();
         c.apply(&Overrides {
             l0: Some(0.02),
@@ -241,40 +243,115 @@ fn resumed_run_matches_uninterrupted_run() {
         c.time.output_interval = 0.005;
         c
     };
-    assert!(case().time.adaptive());
-    let (a, b) = (tmp.join("a"), tmp.join("b"));
-    let steps = Simulation::new(case())
-        .run(&RunOptions {
-            out: a.clone(),
-            ..Default::default()
+    let falling = || {
+        let mut c = Case::load("wedge-tilt0").unwrap();
+        c.body.as_mut().unwrap().drop_height = 0.05;
+        c.apply(&Overrides {
+            l0: Some(0.02),
+            dt: None,
+            end_time: Some(0.115),
         })
-        .unwrap()
-        .steps;
-    assert!(steps > 30 && !steps.is_multiple_of(15), "{steps} steps");
-    // Same run with checkpoints every 15 steps: the last one comes before the end.
-    Simulation::new(case())
-        .run(&RunOptions {
+        .unwrap();
+        c.time.output_interval = 0.01;
+        c
+    };
+    for (name, case) in [
+        ("constant", &constant as &dyn Fn() -> Case),
+        ("falling", &falling),
+    ] {
+        assert!(case().time.adaptive());
+        let (a, b) = (tmp.join(format!("{name}-a")), tmp.join(format!("{name}-b")));
+        let mut sim = Simulation::new(case());
+        let summary = sim
+            .run(&RunOptions {
+                out: a.clone(),
+                ..Default::default()
+            })
+            .unwrap();
+        let steps = summary.steps;
+        assert!(
+            steps > 30 && !steps.is_multiple_of(15),
+            "{name}: {steps} steps"
+        );
+        if name == "falling" {
+            // The air phase took steps longer than dt_max, and the body entered.
+            let dt_max = case().time.dt_max;
+            let text = std::fs::read_to_string(a.join("series.csv")).unwrap();
+            let long = text
+                .lines()
+                .skip(1)
+                .filter(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap() > dt_max * 1.001)
+                .count();
+            assert!(long > 15, "{long} long steps");
+            assert!(sim.t_entry.is_some(), "no entry");
+        }
+        // Same run with checkpoints every 15 steps: the last one comes before the end.
+        Simulation::new(case())
+            .run(&RunOptions {
+                out: b.clone(),
+                checkpoint_every: 15,
+                ..Default::default()
+            })
+            .unwrap();
+        // Spoil what came after the checkpoint, as a killed run would leave it, then resume.
+        let series = std::fs::read_to_string(b.join("series.csv")).unwrap();
+        std::fs::write(b.join("series.csv"), &series[..series.len() - 40]).unwrap();
+        let (sim, _) = Simulation::resume(&RunOptions {
             out: b.clone(),
-            checkpoint_every: 15,
             ..Default::default()
         })
         .unwrap();
-    // Spoil what came after the checkpoint, as a killed run would leave it, then resume.
-    let series = std::fs::read_to_string(b.join("series.csv")).unwrap();
-    std::fs::write(b.join("series.csv"), &series[..series.len() - 40]).unwrap();
-    let (sim, _) = Simulation::resume(&RunOptions {
-        out: b.clone(),
-        ..Default::default()
-    })
-    .unwrap();
-    assert_eq!(sim.stepper.steps, steps);
-    let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
-    assert!(
-        read(&a, "series.csv") == read(&b, "series.csv"),
-        "series.csv differs after resume"
-    );
-    for f in ["frames/frames.pvd", "frames/frame_00004.vtu"] {
-        assert!(read(&a, f) == read(&b, f), "{f} differs after resume");
+        assert_eq!(sim.stepper.steps, steps);
+        let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
+        assert!(
+            read(&a, "series.csv") == read(&b, "series.csv"),
+            "{name}: series.csv differs after resume"
+        );
+        for f in ["frames/frames.pvd", "frames/frame_00004.vtu"] {
+            assert!(
+                read(&a, f) == read(&b, f),
+                "{name}: {f} differs after resume"
+            );
+        }
+        if name == "falling" {
+            // Interrupted at its first checkpoint, in the air, and resumed to the end.
+            let c = tmp.join("falling-c");
+            let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+            let stopped = Simulation::new(case()).run_with(&RunOptions {
+                out: c.clone(),
+                interrupt: Some(flag),
+                ..Default::default()
+            });
+            assert!(stopped.is_err(), "the run was not interrupted");
+            // Its last row is the checkpoint's step: the keel still above the water.
+            let text = std::fs::read_to_string(c.join("series.csv")).unwrap();
+            let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+            let keel = head.iter().position(|h| *h == "keel_y").unwrap();
+            let last: Vec<f64> = text
+                .lines()
+                .last()
+                .unwrap()
+                .split(',')
+                .map(|v| v.parse().unwrap())
+                .collect();
+            let surface = case().surface_level();
+            assert!(
+                last[keel] > surface + 0.02,
+                "the checkpoint at t = {} is not in the air (keel at {})",
+                last[0],
+                last[keel]
+            );
+            let (sim, _) = Simulation::resume(&RunOptions {
+                out: c.clone(),
+                ..Default::default()
+            })
+            .unwrap();
+            assert_eq!(sim.stepper.steps, steps);
+            assert!(
+                read(&a, "series.csv") == read(&c, "series.csv"),
+                "series.csv differs after a resume in the air"
+            );
+        }
     }
     let _ = std::fs::remove_dir_all(&tmp);
 }

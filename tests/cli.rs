@@ -79,6 +79,18 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
     ("wedge-tilt0", "mass = 241.0", "mass = 0.0", "body.mass"),
     (
         "wedge-tilt0",
+        "dt_max_air = 0.001 ",
+        "dt_max_air = 0.0002 ",
+        "time.dt_max_air",
+    ),
+    (
+        "wedge-tilt0",
+        "dt_max_air = 0.001 ",
+        "dt_max_air = -1.0 ",
+        "time.dt_max_air",
+    ),
+    (
+        "wedge-tilt0",
         "contact_distance = 1.5 ",
         "contact_distance = 3.0 ",
         "surface.contact_distance",

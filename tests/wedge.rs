@@ -50,7 +50,9 @@ fn col(sim: &Simulation, name: &str) -> usize {
 }
 
 /// Full drop from 0.5 m: entry velocity sqrt(2gh) and entry time sqrt(2h/g). The water is
-/// narrowed to 1 m for speed (the air phase does not depend on it).
+/// narrowed to 1 m for speed (the air phase does not depend on it). The fall through air is
+/// integrated exactly, so the entry time is bounded at a twentieth of a step: what remains is
+/// the fluid slowing the body in the last r_e before contact.
 #[test]
 fn free_fall_reaches_the_ideal_entry_velocity() {
     let case = wedge("wedge-tilt0", 0.01, |c| {
@@ -66,11 +68,11 @@ fn free_fall_reaches_the_ideal_entry_velocity() {
         (te - te0) / dt
     );
     assert!((ve - ve0).abs() / ve0 < 0.005);
-    assert!((te - te0).abs() < dt);
+    assert!((te - te0).abs() < 0.05 * dt);
 }
 
-/// The adaptive step ignores a body moving through air far from any fluid and follows it while
-/// it is near fluid: with a Courant target of 0.05 at l0 = 0.01 m a body faster than 1 m/s asks
+/// Without an air step (`time.dt_max_air` unset), the adaptive step ignores a body moving
+/// through air far from any fluid and follows it while it is near fluid: with a Courant target of 0.05 at l0 = 0.01 m a body faster than 1 m/s asks
 /// for less than dt_max. Falling from 0.2 m, it must not shorten the step while more than 2 r_e
 /// above the water; towed sideways through the water at 2 m/s (no spray root then), it must.
 #[test]
@@ -80,6 +82,7 @@ fn adaptive_step_follows_a_body_only_near_fluid() {
         narrow(c);
         c.body.as_mut().unwrap().drop_height = 0.2;
         c.time.courant = courant;
+        c.time.dt_max_air = None;
     });
     let (dt_max, l0) = (case.time.dt_max, case.particles.l0);
     let surface = case.surface_level();
@@ -126,6 +129,62 @@ fn adaptive_step_follows_a_body_only_near_fluid() {
         "body and step: {far_fast} fast steps in the air at dt_max, {near} towed steps at most courant l0 / v"
     );
     assert!(far_fast > 10 && near > 10);
+}
+
+/// With the preset's `time.dt_max_air` (0.001 s at l0 = 0.005 m, so 0.002 s at 0.01 m), the
+/// fall through air takes long steps, yet at the end of every step longer than dt_max no body
+/// particle is within reach (max(r_e, r_e,lap)) of a fluid particle (measured pair by pair),
+/// and the entry comes at the exact free fall's time and speed: the fall itself is exact.
+#[test]
+fn long_steps_through_air_stay_out_of_reach_of_the_water() {
+    let case = wedge("wedge-tilt0", 0.01, narrow);
+    let dt_air = case.time.dt_max_air.unwrap();
+    assert!(
+        (dt_air - 0.002).abs() < 1e-15,
+        "--l0 scales dt_max_air: {dt_air}"
+    );
+    let (g, h, dt_max, l0) = (
+        case.physics.gravity,
+        0.5,
+        case.time.dt_max,
+        case.particles.l0,
+    );
+    let reach = case.particles.re.max(case.particles.re_laplacian) * l0;
+    let mut sim = Simulation::new(case);
+    let (mut long, mut steps, mut closest) = (0, 0, f64::MAX);
+    while sim.t_entry.is_none() {
+        sim.step().unwrap();
+        steps += 1;
+        assert!(sim.dt <= dt_air * (1.0 + 1e-12));
+        if sim.dt > dt_max * (1.0 + 1e-12) {
+            long += 1;
+            let p = &sim.particles;
+            let fluid: Vec<usize> = (0..p.len())
+                .filter(|&i| p.kind[i] == mps::particles::Kind::Fluid)
+                .collect();
+            let d = (0..p.len())
+                .filter(|&i| p.body[i] != mps::particles::NO_BODY)
+                .flat_map(|i| fluid.iter().map(move |&j| (p.pos[i] - p.pos[j]).norm()))
+                .fold(f64::MAX, f64::min);
+            assert!(
+                d > reach,
+                "a body particle {d} m from the fluid after a step of {} s at t = {}",
+                sim.dt,
+                sim.t
+            );
+            closest = closest.min(d);
+        }
+    }
+    let (te, ve) = (sim.t_entry.unwrap(), sim.v_entry.unwrap());
+    let (te0, ve0) = ((2.0 * h / g).sqrt(), (2.0 * g * h).sqrt());
+    println!(
+        "air steps: {steps} steps to entry, {long} longer than dt_max, closest approach after one {closest:.4} m (reach {reach:.4}); t_entry {te:.6} s vs {te0:.6} ({:+.4} dt_max), v_entry {ve:.4} vs {ve0:.4} m/s",
+        (te - te0) / dt_max
+    );
+    // At dt_max throughout the fall takes 640 steps, at dt_max_air 160.
+    assert!(long > 100 && steps < 250, "{long} long steps of {steps}");
+    assert!((te - te0).abs() < 0.05 * dt_max);
+    assert!((ve - ve0).abs() / ve0 < 0.005);
 }
 
 /// Constant-velocity entry at 3.13 m/s: vertical force per unit width against Wagner and
