@@ -480,7 +480,9 @@ impl Simulation {
         let tm = &self.case.time;
         let cap = tm.dt_max_air.filter(|&c| c > tm.dt_max)?;
         let bodies = &self.bodies.list;
-        if bodies.is_empty() {
+        // A body touching the fluid is within reach: no need for the gaps (most steps of a
+        // run in the water).
+        if bodies.is_empty() || self.a_body_touches_fluid() {
             return None;
         }
         let re = &self.stepper.reference;
@@ -543,17 +545,22 @@ impl Simulation {
         }
         for i in 0..p.len() {
             let b = p.body[i];
-            if b != crate::particles::NO_BODY
-                && !near[b as usize]
-                && p.kind[i] == Kind::Wall
-                && nb.j[nb.range(i)]
-                    .iter()
-                    .any(|&j| p.kind[j as usize] == Kind::Fluid)
-            {
+            if b != crate::particles::NO_BODY && !near[b as usize] && wall_touches_fluid(p, nb, i) {
                 near[b as usize] = true;
             }
         }
         near
+    }
+
+    /// Whether some body has a wall particle with a fluid neighbour in the last step's lists
+    /// (false before the first lists are built).
+    fn a_body_touches_fluid(&self) -> bool {
+        let (p, nb) = (&self.particles, &self.stepper.nb);
+        nb.offsets.len() == p.len() + 1
+            && (0..p.len())
+                .into_par_iter()
+                .with_min_len(PARTICLES_PER_TASK)
+                .any(|i| p.body[i] != crate::particles::NO_BODY && wall_touches_fluid(p, nb, i))
     }
 
     /// The test whether particle `i` is interior fluid for the time step and the Courant
@@ -868,6 +875,14 @@ impl Simulation {
 }
 
 /// Creates the output directory; refuses a non-empty one unless `force`.
+/// Whether particle `i` is a wall particle with a fluid neighbour in the lists `nb`.
+fn wall_touches_fluid(p: &Particles, nb: &crate::neighbors::Neighbors, i: usize) -> bool {
+    p.kind[i] == Kind::Wall
+        && nb.j[nb.range(i)]
+            .iter()
+            .any(|&j| p.kind[j as usize] == Kind::Fluid)
+}
+
 fn prepare_dir(out: &Path, force: bool) -> Result<(), String> {
     if out.exists() {
         let non_empty = std::fs::read_dir(out)
