@@ -874,7 +874,6 @@ impl Simulation {
     }
 }
 
-/// Creates the output directory; refuses a non-empty one unless `force`.
 /// Whether particle `i` is a wall particle with a fluid neighbour in the lists `nb`.
 fn wall_touches_fluid(p: &Particles, nb: &crate::neighbors::Neighbors, i: usize) -> bool {
     p.kind[i] == Kind::Wall
@@ -883,6 +882,7 @@ fn wall_touches_fluid(p: &Particles, nb: &crate::neighbors::Neighbors, i: usize)
             .any(|&j| p.kind[j as usize] == Kind::Fluid)
 }
 
+/// Creates the output directory; refuses a non-empty one unless `force`.
 fn prepare_dir(out: &Path, force: bool) -> Result<(), String> {
     if out.exists() {
         let non_empty = std::fs::read_dir(out)
