@@ -511,6 +511,9 @@ impl Simulation {
             let a =
                 g + b.force.norm() / b.mass + (b.moment.abs() / b.inertia + b.omega * b.omega) * r;
             let room = gap - reach;
+            if room == Real::INFINITY {
+                continue; // no fluid at all
+            }
             if s * tm.dt_max + 0.5 * a * tm.dt_max * tm.dt_max >= room {
                 return None;
             }
