@@ -360,28 +360,22 @@ impl RigidBody {
     /// paper's 0.5 ms step and by twice that at 1 ms. In the water it adds Δt²·|F|/(2M) per
     /// step, about 2e-6 m at the step and force of an impact.
     pub fn advance_position(&mut self, dt: Real, gravity: Vector) {
-        let half = 0.5 * dt * dt;
-        match &self.motion {
-            Motion::Free(dofs) => {
-                let a = gravity + (1.0 / self.mass) * self.force;
-                let mut dx = dt * self.v;
-                if dofs.contains(&Dof::X) {
-                    dx.x += half * a.x;
-                }
-                if dofs.contains(&Dof::Y) {
-                    dx.y += half * a.y;
-                }
-                self.x += dx;
-                self.theta += dt * self.omega;
-                if dofs.contains(&Dof::Rotation) {
-                    self.theta += half * self.moment / self.inertia;
-                }
+        let mut dx = dt * self.v;
+        self.theta += dt * self.omega;
+        if let Motion::Free(dofs) = &self.motion {
+            let half = 0.5 * dt * dt;
+            let a = gravity + (1.0 / self.mass) * self.force;
+            if dofs.contains(&Dof::X) {
+                dx.x += half * a.x;
             }
-            Motion::Prescribed(_) => {
-                self.x += dt * self.v;
-                self.theta += dt * self.omega;
+            if dofs.contains(&Dof::Y) {
+                dx.y += half * a.y;
+            }
+            if dofs.contains(&Dof::Rotation) {
+                self.theta += half * self.moment / self.inertia;
             }
         }
+        self.x += dx;
     }
 
     /// Updates the velocity from gravity and the force/moment at the end of the step ending at
