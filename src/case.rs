@@ -231,6 +231,19 @@ pub struct TimeSpec {
     /// `dt_max_air` to 0.2·l0 s/m or less. An `--l0` override scales it with l0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt_max_air: Option<Real>,
+    /// `hold_still_water`: while the fluid has not yet been stepped and every body is free and
+    /// out of reach of it, hold the water at rest in its hydrostatic state instead of stepping
+    /// it; the bodies fall exactly meanwhile, in steps that end on the frame times. Default
+    /// false. Still water at rest is the exact solution of the flow equations there, but this
+    /// method does not keep it: a start-up transient and the side walls' shear mode
+    /// (docs/validation.md, "Still water") leave the water 0.1–0.3 m/s out of rest by the time
+    /// a body dropped from 0.5 m arrives. Holding it gives the body calm water to enter, as a
+    /// start at contact (`body.start = "contact"`) does, while the run still starts at the
+    /// release; it also saves the fluid steps of the fall. Held, the pressure is hydrostatic,
+    /// ρ g (H − y) below the calm level H. Needs a body and fluid that is still water: blocks
+    /// that fill the tank's width from the floor to one level.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub hold_still_water: bool,
     /// `courant`: the Courant number |u|·dt/l0 that `dt = "auto"` aims at; default 0.2.
     #[serde(default = "default_courant")]
     pub courant: Real,
@@ -616,6 +629,9 @@ impl Case {
         }
         positive("time.end", t.end)?;
         positive("time.output_interval", t.output_interval)?;
+        if t.hold_still_water {
+            self.check_still_water()?;
+        }
         positive("time.max_courant", t.max_courant)?;
         if t.dt_max() > t.end {
             return Err(format!(
@@ -799,6 +815,41 @@ impl Case {
             )),
             _ => Ok(()),
         }
+    }
+
+    /// What `time.hold_still_water` needs: a body, and fluid blocks that fill the tank's
+    /// width from the floor to one level (still water in equilibrium; a dam-break column, say,
+    /// is not).
+    fn check_still_water(&self) -> Result<(), String> {
+        let no = |why: String| Err(format!("time.hold_still_water needs {why}"));
+        if self.body.is_none() {
+            return no("a body to wait for (the case has no [body])".into());
+        }
+        let (w, h) = (self.tank.width, self.surface_level());
+        let eps = 1e-9 * w.max(h);
+        for (k, b) in self.fluid.iter().enumerate() {
+            if b.y[0].abs() > eps || (b.y[1] - h).abs() > eps {
+                return no(format!(
+                    "still water: fluid[{k}] spans y = {}..{} m, not the floor to the calm level 0..{h} m",
+                    b.y[0], b.y[1]
+                ));
+            }
+        }
+        let mut xs: Vec<[Real; 2]> = self.fluid.iter().map(|b| b.x).collect();
+        xs.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        let mut covered = 0.0;
+        for x in &xs {
+            if x[0] > covered + eps {
+                break;
+            }
+            covered = Real::max(covered, x[1]);
+        }
+        if xs.is_empty() || covered < w - eps {
+            return no(format!(
+                "still water: the fluid blocks do not fill the tank's width 0..{w} m"
+            ));
+        }
+        Ok(())
     }
 
     /// The calm-surface level: the top of the highest fluid block (m).

@@ -1,7 +1,7 @@
 //! Checkpoints: the full state of a run, written atomically, read back to resume a run that
 //! then gives results identical to the bit to an uninterrupted one.
 //!
-//! Format (little-endian): the magic `MPSCKPT1`, the resolved case as TOML (length-prefixed),
+//! Format (little-endian): the magic `MPSCKPT2`, the resolved case as TOML (length-prefixed),
 //! then the dynamic state in a fixed order — scalars of the run, the state of each body, every
 //! particle array, the positions r* at which the last neighbour list was built (the next step's
 //! viscous term uses that list, so it is rebuilt from them exactly), the frame index and the
@@ -14,7 +14,10 @@ use crate::neighbors;
 use crate::particles::{Kind, Particles};
 use crate::simulation::Simulation;
 
-const MAGIC: &[u8; 8] = b"MPSCKPT1";
+const MAGIC: &[u8; 8] = b"MPSCKPT2";
+
+/// The magic of the format before held steps were counted.
+const MAGIC_1: &[u8; 8] = b"MPSCKPT1";
 
 /// File name of the checkpoint inside an output directory.
 pub const FILE: &str = "checkpoint.bin";
@@ -101,6 +104,7 @@ pub fn encode(sim: &Simulation, out: &OutputState) -> Vec<u8> {
     w.bytes(sim.case.to_toml().as_bytes());
     w.f64(sim.t);
     w.u64(sim.stepper.steps);
+    w.u64(sim.stepper.held_steps);
     w.u64(sim.stepper.ppe_iterations_total);
     let tm = sim.stepper.timings;
     for v in [tm.neighbors, tm.operators, tm.assembly, tm.solve, tm.rest] {
@@ -156,7 +160,14 @@ pub fn encode(sim: &Simulation, out: &OutputState) -> Vec<u8> {
 /// Rebuilds a simulation and its output state from [`encode`]'s bytes.
 pub fn decode(bytes: &[u8]) -> Result<(Simulation, OutputState), String> {
     let mut r = Reader { b: bytes, at: 0 };
-    if r.take(8).map_err(|_| "not a checkpoint file".to_string())? != MAGIC {
+    let magic = r.take(8).map_err(|_| "not a checkpoint file".to_string())?;
+    if magic == MAGIC_1 {
+        return Err(
+            "the checkpoint was written by an earlier version of mps (format 1); rerun the case"
+                .into(),
+        );
+    }
+    if magic != MAGIC {
         return Err("not a checkpoint file (bad magic)".into());
     }
     let toml = std::str::from_utf8(r.bytes()?).map_err(|_| CORRUPT.to_string())?;
@@ -164,6 +175,7 @@ pub fn decode(bytes: &[u8]) -> Result<(Simulation, OutputState), String> {
     let mut sim = Simulation::new(case);
     sim.t = r.f64()?;
     sim.stepper.steps = r.u64()?;
+    sim.stepper.held_steps = r.u64()?;
     sim.stepper.ppe_iterations_total = r.u64()?;
     let tm = &mut sim.stepper.timings;
     tm.neighbors = r.f64()?;
@@ -277,5 +289,10 @@ mod tests {
         for cut in [0, 7, 8, 100, bytes.len() / 2, bytes.len() - 1] {
             assert!(decode(&bytes[..cut]).is_err());
         }
+        // A checkpoint of the earlier format is named as such, not read wrongly.
+        let mut old = bytes.clone();
+        old[..8].copy_from_slice(MAGIC_1);
+        let err = decode(&old).err().unwrap();
+        assert!(err.contains("earlier version"), "{err}");
     }
 }

@@ -191,8 +191,15 @@ fn positive(x: f64) -> bool {
 fn finish(result: Result<Summary, RunError>, out: &std::path::Path) -> Result<(), (u8, String)> {
     match result {
         Ok(s) => {
+            let held = match s.held_steps {
+                0 => String::new(),
+                n => format!(
+                    " ({n} holding the still water, per step figures over the other {})",
+                    s.steps - n
+                ),
+            };
             eprintln!(
-                "mps: {} steps in {:.1} s ({:.1} ms/step, {:.1} PPE iterations/step); outputs in {}",
+                "mps: {} steps{held} in {:.1} s ({:.1} ms/step, {:.1} PPE iterations/step); outputs in {}",
                 s.steps,
                 s.wall_time,
                 s.ms_per_step.total,

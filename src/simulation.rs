@@ -128,13 +128,17 @@ pub struct Summary {
     pub wall_time: f64,
     /// Steps taken.
     pub steps: u64,
+    /// Of `steps`, those that held still water at rest (`time.hold_still_water`): no fluid
+    /// step, no pressure solve.
+    pub held_steps: u64,
     /// Simulated end time (s).
     pub t_end: Real,
     /// Particle counts by kind.
     pub particles: Counts,
-    /// Mean wall-clock time per step of each phase (ms).
+    /// Mean wall-clock time per step of each phase (ms), over the steps that stepped the
+    /// fluid (the held steps' time counts in `rest`).
     pub ms_per_step: PhaseMs,
-    /// Mean PPE iterations per step.
+    /// Mean PPE iterations per step that stepped the fluid.
     pub ppe_iterations_mean: f64,
     /// Pressure solves that did not reach the tolerance.
     pub ppe_failures: usize,
@@ -260,13 +264,20 @@ impl Simulation {
 
     /// [`Simulation::step`] on the calling thread.
     fn advance(&mut self) -> Result<(), String> {
-        let dt = self.next_dt();
+        let held = self.held_step();
+        let dt = held.unwrap_or_else(|| self.next_dt());
         self.dt = dt;
         let keel_before = self.bodies.list.first().map(|b| (b.keel_world().y, b.v.y));
         self.bodies.t = self.t;
-        let st = self
-            .stepper
-            .step(&mut self.particles, dt, &mut self.bodies)?;
+        let st = if held.is_some() {
+            if self.stepper.held_steps == 0 {
+                self.make_hydrostatic();
+            }
+            self.stepper.hold(&mut self.particles, dt, &mut self.bodies)
+        } else {
+            self.stepper
+                .step(&mut self.particles, dt, &mut self.bodies)?
+        };
         self.t += dt;
         self.last = st;
         self.wall_corrections += boundary::keep_inside_tank(
@@ -297,6 +308,21 @@ impl Simulation {
             }
         }
         self.check_health()
+    }
+
+    /// Gives the still water held at rest (`time.hold_still_water`) its hydrostatic pressure,
+    /// ρ g (H − y) below the calm level H, on the fluid and the tank's wall particles, at the
+    /// first held step. Dummy particles take theirs from the wall condition once the fluid is
+    /// stepped; the first pressure solve then starts from this field.
+    fn make_hydrostatic(&mut self) {
+        let c = &self.case;
+        let (rho_g, level) = (c.physics.density * c.physics.gravity, c.surface_level());
+        let p = &mut self.particles;
+        for i in 0..p.len() {
+            if p.kind[i] != Kind::Dummy && p.body[i] == crate::particles::NO_BODY {
+                p.p[i] = rho_g * (level - p.pos[i].y).max(0.0);
+            }
+        }
     }
 
     /// Entry detection and sensor peaks after a step.
@@ -479,25 +505,58 @@ impl Simulation {
     fn air_step(&self) -> Option<Real> {
         let tm = &self.case.time;
         let cap = tm.dt_max_air.filter(|&c| c > tm.dt_max)?;
-        let bodies = &self.bodies.list;
         // A body touching the fluid is within reach: no need for the gaps (most steps of a
         // run in the water).
-        if bodies.is_empty() || self.a_body_touches_fluid() {
+        if self.bodies.list.is_empty() || self.a_body_touches_fluid() {
             return None;
         }
-        let re = &self.stepper.reference;
-        let reach = re.re.max(re.re_lap);
-        let g = self.bodies.gravity.norm();
-        let p = &self.particles;
-        let gaps = body::gaps_to_fluid(bodies, p);
         // The fluid may close the gap too, at up to its fastest particle's speed.
+        let p = &self.particles;
         let u_fluid = (0..p.len())
             .into_par_iter()
             .with_min_len(PARTICLES_PER_TASK)
             .filter(|&i| p.kind[i] == Kind::Fluid)
             .map(|i| p.vel[i].norm())
             .reduce(|| 0.0, Real::max);
-        let mut dt = cap;
+        self.out_of_reach_for(u_fluid).map(|tau| tau.min(cap))
+    }
+
+    /// With `time.hold_still_water`, the length of a step that holds the fluid at rest
+    /// ([`Stepper::hold`]); `None` once the fluid must be stepped. The water is held while it
+    /// has never been stepped and every body is free and in the air by the test of
+    /// [`Simulation::air_step`] with the fluid at rest (u_f = 0); the step is the longest that
+    /// keeps every body out of reach, cut to end on the next frame time (a multiple of
+    /// `time.output_interval`) or the end time. With a fixed `time.dt` it is that step, held
+    /// while it keeps every body out of reach. The bodies' fall is exact at any step
+    /// ([`body::RigidBody::advance_position`]), so a held run reaches the water at the same
+    /// time and speed as one that steps the fluid through the fall.
+    fn held_step(&self) -> Option<Real> {
+        let tm = &self.case.time;
+        if !tm.hold_still_water || self.stepper.fluid_stepped() || self.bodies.list.is_empty() {
+            return None;
+        }
+        let tau = self.out_of_reach_for(0.0)?;
+        let rest = tm.end - self.t;
+        if !tm.adaptive() {
+            return (tau >= tm.dt_max()).then(|| tm.dt_max().min(rest));
+        }
+        let every = tm.output_interval;
+        let next_frame = ((self.t / every + 1e-9).floor() + 1.0) * every;
+        Some(tau.min(next_frame - self.t).min(rest))
+    }
+
+    /// With every body free and farther from the fluid than the neighbour reach plus what the
+    /// gap can close in a step of `dt_max`, the longest step that keeps each out of reach
+    /// (infinite without fluid); `None` otherwise. `u_fluid` bounds the fluid's speed. See
+    /// [`Simulation::air_step`].
+    fn out_of_reach_for(&self, u_fluid: Real) -> Option<Real> {
+        let tm = &self.case.time;
+        let bodies = &self.bodies.list;
+        let re = &self.stepper.reference;
+        let reach = re.re.max(re.re_lap);
+        let g = self.bodies.gravity.norm();
+        let gaps = body::gaps_to_fluid(bodies, &self.particles);
+        let mut dt = Real::INFINITY;
         for (b, gap) in bodies.iter().zip(gaps) {
             if !matches!(b.motion, body::Motion::Free(_)) {
                 return None;
@@ -838,12 +897,13 @@ impl Simulation {
     /// The summary of the run so far.
     pub fn summary(&self, wall_time: f64, frames: usize) -> Summary {
         let tm = self.stepper.timings;
-        let steps = self.stepper.steps.max(1) as f64;
+        let steps = (self.stepper.steps - self.stepper.held_steps).max(1) as f64;
         let ms = |s: f64| 1e3 * s / steps;
         Summary {
             case: self.case.name.clone(),
             wall_time,
             steps: self.stepper.steps,
+            held_steps: self.stepper.held_steps,
             t_end: self.t,
             particles: self.counts(),
             ms_per_step: PhaseMs {

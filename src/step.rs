@@ -149,8 +149,10 @@ pub struct Stepper {
     fresh_iterations: usize,
     /// PPE iterations of the last solve.
     last_iterations: usize,
-    /// Steps taken.
+    /// Steps taken, held ones included.
     pub steps: u64,
+    /// Of `steps`, those that held the fluid at rest ([`Stepper::hold`]).
+    pub held_steps: u64,
     /// PPE iterations summed over all steps.
     pub ppe_iterations_total: u64,
 }
@@ -238,10 +240,35 @@ impl Stepper {
             reorder_every: case.neighbors.reorder_every,
             timings: Timings::default(),
             steps: 0,
+            held_steps: 0,
             ppe_iterations_total: 0,
             precond_age: 0,
             fresh_iterations: 0,
             last_iterations: 0,
+        }
+    }
+
+    /// Whether the fluid has been stepped at all: [`Stepper::step`] has run (in this run or
+    /// before its checkpoint).
+    pub fn fluid_stepped(&self) -> bool {
+        !self.pos_star.is_empty()
+    }
+
+    /// A step of length `dt` that holds the fluid at rest (`time.hold_still_water`): only the
+    /// bodies move, by step 2's position update and, with no fluid within reach, a velocity
+    /// update from gravity alone (their pressure force is zero). The fluid's positions,
+    /// velocities and pressures are left as they are, and no neighbour list is built: the
+    /// first step that moves the fluid starts from a fresh search, as a new run does.
+    pub fn hold(&mut self, p: &mut Particles, dt: Real, bodies: &mut dyn Coupling) -> StepStats {
+        let clock = Instant::now();
+        bodies.move_bodies(p, dt);
+        bodies.pressure_solved(p, dt);
+        self.steps += 1;
+        self.held_steps += 1;
+        self.timings.rest += clock.elapsed().as_secs_f64();
+        StepStats {
+            ppe_converged: true,
+            ..StepStats::default()
         }
     }
 

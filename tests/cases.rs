@@ -223,8 +223,9 @@ fn results_are_identical_for_any_thread_count() {
 }
 
 /// A run resumed from a checkpoint gives a `series.csv` and frames identical to the bit to an
-/// uninterrupted run: a wedge moving at constant velocity, and a free-falling one whose
-/// checkpoints fall in the air phase (long steps held off the water) and in the water, each
+/// uninterrupted run: a wedge moving at constant velocity, and free-falling ones whose
+/// checkpoints fall in the air phase (long steps held off the water, or steps that hold the
+/// still water at rest) and in the water, each
 /// with the preset's adaptive step (chosen from the state, so the resumed run must rebuild
 /// what it needs).
 #[test]
@@ -243,21 +244,25 @@ fn resumed_run_matches_uninterrupted_run() {
         c.time.output_interval = 0.005;
         c
     };
-    let falling = || {
+    let wedge_drop = |hold: bool, height: f64, end: f64| {
         let mut c = Case::load("wedge-tilt0").unwrap();
-        c.body.as_mut().unwrap().drop_height = 0.05;
+        c.body.as_mut().unwrap().drop_height = height;
+        c.time.hold_still_water = hold;
         c.apply(&Overrides {
             l0: Some(0.02),
             dt: None,
-            end_time: Some(0.115),
+            end_time: Some(end),
         })
         .unwrap();
         c.time.output_interval = 0.01;
         c
     };
+    let falling = || wedge_drop(false, 0.05, 0.115);
+    let held = || wedge_drop(true, 0.2, 0.25);
     for (name, case) in [
         ("constant", &constant as &dyn Fn() -> Case),
         ("falling", &falling),
+        ("held", &held),
     ] {
         assert!(case().time.adaptive());
         let (a, b) = (tmp.join(format!("{name}-a")), tmp.join(format!("{name}-b")));
@@ -283,6 +288,16 @@ fn resumed_run_matches_uninterrupted_run() {
                 .filter(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap() > dt_max * 1.001)
                 .count();
             assert!(long > 15, "{long} long steps");
+            assert!(sim.t_entry.is_some(), "no entry");
+        }
+        if name == "held" {
+            // The first checkpoint (step 15) falls among the held steps, the later ones in the
+            // water.
+            assert!(
+                summary.held_steps > 15 && summary.held_steps < 30,
+                "{} held steps",
+                summary.held_steps
+            );
             assert!(sim.t_entry.is_some(), "no entry");
         }
         // Same run with checkpoints every 15 steps: the last one comes before the end.
@@ -313,9 +328,10 @@ fn resumed_run_matches_uninterrupted_run() {
                 "{name}: {f} differs after resume"
             );
         }
-        if name == "falling" {
-            // Interrupted at its first checkpoint, in the air, and resumed to the end.
-            let c = tmp.join("falling-c");
+        if name != "constant" {
+            // Interrupted at its first checkpoint, in the air (held or in a long step), and
+            // resumed to the end.
+            let c = tmp.join(format!("{name}-c"));
             let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
             let stopped = Simulation::new(case()).run_with(&RunOptions {
                 out: c.clone(),
@@ -349,7 +365,7 @@ fn resumed_run_matches_uninterrupted_run() {
             assert_eq!(sim.stepper.steps, steps);
             assert!(
                 read(&a, "series.csv") == read(&c, "series.csv"),
-                "series.csv differs after a resume in the air"
+                "{name}: series.csv differs after a resume in the air"
             );
         }
     }

@@ -90,6 +90,24 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
         "time.dt_max_air",
     ),
     (
+        "dambreak",
+        "end = 0.3 ",
+        "hold_still_water = true\nend = 0.3 ",
+        "time.hold_still_water needs a body",
+    ),
+    (
+        "wedge-tilt0",
+        "x = [0.0, 3.0]",
+        "x = [0.0, 2.0]",
+        "time.hold_still_water needs still water",
+    ),
+    (
+        "wedge-tilt0",
+        "y = [0.0, 1.0]",
+        "y = [0.0, 1.0]\n\n[[fluid]]\nx = [0.0, 0.5]\ny = [1.0, 1.2]",
+        "time.hold_still_water needs still water: fluid[0]",
+    ),
+    (
         "wedge-tilt0",
         "contact_distance = 1.5 ",
         "contact_distance = 3.0 ",

@@ -83,6 +83,7 @@ fn adaptive_step_follows_a_body_only_near_fluid() {
         c.body.as_mut().unwrap().drop_height = 0.2;
         c.time.courant = courant;
         c.time.dt_max_air = None;
+        c.time.hold_still_water = false;
     });
     let (dt_max, l0) = (case.time.dt_max, case.particles.l0);
     let surface = case.surface_level();
@@ -137,7 +138,10 @@ fn adaptive_step_follows_a_body_only_near_fluid() {
 /// and the entry comes at the exact free fall's time and speed: the fall itself is exact.
 #[test]
 fn long_steps_through_air_stay_out_of_reach_of_the_water() {
-    let case = wedge("wedge-tilt0", 0.01, narrow);
+    let case = wedge("wedge-tilt0", 0.01, |c| {
+        narrow(c);
+        c.time.hold_still_water = false;
+    });
     let dt_air = case.time.dt_max_air.unwrap();
     assert!(
         (dt_air - 0.002).abs() < 1e-15,
@@ -183,6 +187,92 @@ fn long_steps_through_air_stay_out_of_reach_of_the_water() {
     );
     // At dt_max throughout the fall takes 640 steps, at dt_max_air 160.
     assert!(long > 100 && steps < 250, "{long} long steps of {steps}");
+    assert!((te - te0).abs() < 0.05 * dt_max);
+    assert!((ve - ve0).abs() / ve0 < 0.005);
+}
+
+/// The closest distance from a body particle to a fluid particle, pair by pair.
+fn closest_body_fluid(p: &mps::particles::Particles) -> f64 {
+    let fluid: Vec<usize> = (0..p.len())
+        .filter(|&i| p.kind[i] == mps::particles::Kind::Fluid)
+        .collect();
+    (0..p.len())
+        .filter(|&i| p.body[i] != mps::particles::NO_BODY)
+        .flat_map(|i| fluid.iter().map(move |&j| (p.pos[i] - p.pos[j]).norm()))
+        .fold(f64::MAX, f64::min)
+}
+
+/// `time.hold_still_water`: while the falling wedge is out of reach the fluid is not stepped.
+/// Through every held step its particles keep their places, zero velocity and hydrostatic
+/// pressure ρ g (H − y) to the bit; the body falls exactly (Δy = −½ g t², V = −g t); every held
+/// step but the last ends on a frame time; after the last no body particle is within reach
+/// (max(r_e, r_e,lap)) of the fluid, measured pair by pair. The entry then comes at the exact
+/// fall's time and speed, as it does with the fluid stepped through the fall.
+#[test]
+fn held_still_water_waits_for_the_falling_body() {
+    let case = wedge("wedge-tilt0", 0.01, |c| {
+        narrow(c);
+        c.time.hold_still_water = true;
+    });
+    let (g, h, dt_max, every) = (
+        case.physics.gravity,
+        0.5,
+        case.time.dt_max,
+        case.time.output_interval,
+    );
+    let reach = case.particles.re.max(case.particles.re_laplacian) * case.particles.l0;
+    let (rho_g, level) = (case.physics.density * g, case.surface_level());
+    let mut sim = Simulation::new(case);
+    let start = sim.particles.clone();
+    let fluid: Vec<usize> = (0..start.len())
+        .filter(|&i| start.kind[i] == mps::particles::Kind::Fluid)
+        .collect();
+    let y0 = sim.bodies.list[0].x.y;
+    let (mut ends, mut closest) = (Vec::new(), f64::MAX);
+    loop {
+        sim.step().unwrap();
+        if sim.stepper.held_steps < sim.stepper.steps {
+            break; // the first step of the fluid
+        }
+        let p = &sim.particles;
+        for &i in &fluid {
+            assert!(
+                p.pos[i] == start.pos[i]
+                    && p.vel[i] == start.vel[i]
+                    && p.p[i] == rho_g * (level - start.pos[i].y),
+                "fluid particle {i} changed in a held step at t = {}",
+                sim.t
+            );
+        }
+        let b = &sim.bodies.list[0];
+        assert!((b.x.y - (y0 - 0.5 * g * sim.t * sim.t)).abs() < 1e-12);
+        assert!((b.v.y + g * sim.t).abs() < 1e-12);
+        ends.push(sim.t);
+        closest = closest_body_fluid(p);
+        assert!(
+            closest > reach,
+            "a body particle {closest} m from the fluid"
+        );
+    }
+    let held = ends.len();
+    for t in &ends[..held - 1] {
+        let k = (t / every).round();
+        assert!((t - k * every).abs() < 1e-12, "a held step ends at t = {t}");
+    }
+    let before = sim.stepper.steps;
+    while sim.t_entry.is_none() {
+        sim.step().unwrap();
+    }
+    let (te, ve) = (sim.t_entry.unwrap(), sim.v_entry.unwrap());
+    let (te0, ve0) = ((2.0 * h / g).sqrt(), (2.0 * g * h).sqrt());
+    println!(
+        "held water: {held} held steps to t = {:.5} s, closest approach {closest:.4} m (reach {reach:.4}), then {} fluid steps to entry; t_entry {te:.6} s vs {te0:.6} ({:+.4} dt_max), v_entry {ve:.4} vs {ve0:.4} m/s",
+        ends[held - 1],
+        sim.stepper.steps - before + 1,
+        (te - te0) / dt_max
+    );
+    // The fall to within reach takes 0.31 s: 62 frame intervals of 5 ms.
+    assert!(held > 50, "{held} held steps");
     assert!((te - te0).abs() < 0.05 * dt_max);
     assert!((ve - ve0).abs() / ve0 < 0.005);
 }
