@@ -233,15 +233,16 @@ pub struct TimeSpec {
     pub dt_max_air: Option<Real>,
     /// `hold_still_water`: while the fluid has not yet been stepped and every body is free and
     /// out of reach of it, hold the water at rest in its hydrostatic state instead of stepping
-    /// it; the bodies fall exactly meanwhile, in steps that end on the frame times. Default
-    /// false. Still water at rest is the exact solution of the flow equations there, but this
+    /// it; the bodies fall exactly meanwhile, with `dt = "auto"` in steps that end on the
+    /// frame times (but for the last, which the body's approach sets). Default false. Still water at rest is the exact solution of the flow equations there, but this
     /// method does not keep it: a start-up transient and the side walls' shear mode
     /// (docs/validation.md, "Still water") leave the water 0.1–0.3 m/s out of rest by the time
     /// a body dropped from 0.5 m arrives. Holding it gives the body calm water to enter, as a
     /// start at contact (`body.start = "contact"`) does, while the run still starts at the
     /// release; it also saves the fluid steps of the fall. Held, the pressure is hydrostatic,
-    /// ρ g (H − y) below the calm level H. Needs a body and fluid that is still water: blocks
-    /// that fill the tank's width from the floor to one level.
+    /// ρ g (H − y) below the calm level H, from the start. Needs a free body (a prescribed one
+    /// is refused) and fluid that is still water: blocks that fill the tank's width from the
+    /// floor to one level.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub hold_still_water: bool,
     /// `courant`: the Courant number |u|·dt/l0 that `dt = "auto"` aims at; default 0.2.
@@ -629,9 +630,6 @@ impl Case {
         }
         positive("time.end", t.end)?;
         positive("time.output_interval", t.output_interval)?;
-        if t.hold_still_water {
-            self.check_still_water()?;
-        }
         positive("time.max_courant", t.max_courant)?;
         if t.dt_max() > t.end {
             return Err(format!(
@@ -750,6 +748,9 @@ impl Case {
         if let Some(b) = &self.body {
             self.check_body(b)?;
         }
+        if t.hold_still_water {
+            self.check_still_water()?;
+        }
         for (k, pr) in self.output.probe.iter().enumerate() {
             if pr.name.is_empty()
                 || !pr
@@ -817,36 +818,34 @@ impl Case {
         }
     }
 
-    /// What `time.hold_still_water` needs: a body, and fluid blocks that fill the tank's
+    /// What `time.hold_still_water` needs: a free body, and fluid blocks that fill the tank's
     /// width from the floor to one level (still water in equilibrium; a dam-break column, say,
-    /// is not).
+    /// is not). The blocks lie in the tank and do not overlap (checked before), so they fill
+    /// the rectangle 0..width × 0..H, H the calm level, exactly when each lies within it and
+    /// their areas add up to its area.
     fn check_still_water(&self) -> Result<(), String> {
         let no = |why: String| Err(format!("time.hold_still_water needs {why}"));
-        if self.body.is_none() {
-            return no("a body to wait for (the case has no [body])".into());
+        match &self.body {
+            None => return no("a body to wait for (the case has no [body])".into()),
+            Some(b) if b.motion == "prescribed" => {
+                return no(
+                    "a free body (body.motion = \"prescribed\": a prescribed body's approach is not bounded)"
+                        .into(),
+                );
+            }
+            Some(_) => {}
         }
         let (w, h) = (self.tank.width, self.surface_level());
-        let eps = 1e-9 * w.max(h);
-        for (k, b) in self.fluid.iter().enumerate() {
-            if b.y[0].abs() > eps || (b.y[1] - h).abs() > eps {
-                return no(format!(
-                    "still water: fluid[{k}] spans y = {}..{} m, not the floor to the calm level 0..{h} m",
-                    b.y[0], b.y[1]
-                ));
-            }
-        }
-        let mut xs: Vec<[Real; 2]> = self.fluid.iter().map(|b| b.x).collect();
-        xs.sort_by(|a, b| a[0].total_cmp(&b[0]));
-        let mut covered = 0.0;
-        for x in &xs {
-            if x[0] > covered + eps {
-                break;
-            }
-            covered = Real::max(covered, x[1]);
-        }
-        if xs.is_empty() || covered < w - eps {
+        let area: Real = self
+            .fluid
+            .iter()
+            .map(|b| (b.x[1] - b.x[0]) * (b.y[1] - b.y[0]))
+            .sum();
+        if self.fluid.is_empty() || (area - w * h).abs() > 1e-9 * w * h {
             return no(format!(
-                "still water: the fluid blocks do not fill the tank's width 0..{w} m"
+                "still water: fluid blocks that fill the tank's width 0..{w} m from the floor to the calm level {h} m (they cover {:.6} of {:.6} m²)",
+                area,
+                w * h
             ));
         }
         Ok(())
@@ -991,6 +990,45 @@ mod tests {
             let again = Case::from_toml(&c.to_toml()).unwrap();
             assert_eq!(again.to_toml(), c.to_toml());
         }
+    }
+
+    /// `time.hold_still_water` takes fluid blocks that fill the tank from the floor to one
+    /// level in any arrangement, and refuses a gap, a step in the level and a prescribed body.
+    #[test]
+    fn held_still_water_needs_a_full_layer_and_a_free_body() {
+        let base = || {
+            let mut c = Case::load("wedge-tilt0").unwrap();
+            assert!(c.time.hold_still_water);
+            c.fluid.clear();
+            c
+        };
+        let block = |x: [Real; 2], y: [Real; 2]| Block { x, y };
+        let mut side_by_side = base();
+        side_by_side.fluid = vec![block([1.2, 3.0], [0.0, 1.0]), block([0.0, 1.2], [0.0, 1.0])];
+        assert_eq!(side_by_side.check(), Ok(()));
+        let mut stacked = base();
+        stacked.fluid = vec![block([0.0, 3.0], [0.5, 1.0]), block([0.0, 3.0], [0.0, 0.5])];
+        assert_eq!(stacked.check(), Ok(()));
+        let mut gap = base();
+        gap.fluid = vec![block([0.0, 1.2], [0.0, 1.0]), block([1.3, 3.0], [0.0, 1.0])];
+        let mut step = base();
+        step.fluid = vec![block([0.0, 1.2], [0.0, 1.0]), block([1.2, 3.0], [0.0, 0.9])];
+        for c in [gap, step] {
+            let e = c.check().unwrap_err();
+            assert!(
+                e.starts_with("time.hold_still_water needs still water"),
+                "{e}"
+            );
+        }
+        let mut prescribed = Case::load("wedge-tilt0").unwrap();
+        let b = prescribed.body.as_mut().unwrap();
+        b.motion = "prescribed".into();
+        b.velocity = Some([0.0, -1.0]);
+        let e = prescribed.check().unwrap_err();
+        assert!(
+            e.starts_with("time.hold_still_water needs a free body"),
+            "{e}"
+        );
     }
 
     #[test]

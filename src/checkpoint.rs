@@ -176,6 +176,9 @@ pub fn decode(bytes: &[u8]) -> Result<(Simulation, OutputState), String> {
     sim.t = r.f64()?;
     sim.stepper.steps = r.u64()?;
     sim.stepper.held_steps = r.u64()?;
+    if sim.stepper.held_steps > sim.stepper.steps {
+        return Err(CORRUPT.into());
+    }
     sim.stepper.ppe_iterations_total = r.u64()?;
     let tm = &mut sim.stepper.timings;
     tm.neighbors = r.f64()?;

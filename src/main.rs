@@ -193,6 +193,7 @@ fn finish(result: Result<Summary, RunError>, out: &std::path::Path) -> Result<()
         Ok(s) => {
             let held = match s.held_steps {
                 0 => String::new(),
+                n if n >= s.steps => " (all holding the still water: no fluid step)".into(),
                 n => format!(
                     " ({n} holding the still water, per step figures over the other {})",
                     s.steps - n

@@ -227,7 +227,7 @@ impl Simulation {
         }
         let nsensors = bodies.list.iter().map(|b| b.sensors.len()).sum();
         let stepper = Stepper::new(&case);
-        Simulation {
+        let mut sim = Simulation {
             case,
             particles,
             stepper,
@@ -242,7 +242,11 @@ impl Simulation {
             ppe_failures: 0,
             wall_corrections: 0,
             failures_in_row: 0,
+        };
+        if sim.held_step().is_some() {
+            sim.make_hydrostatic();
         }
+        sim
     }
 
     /// Particle counts by kind.
@@ -270,9 +274,6 @@ impl Simulation {
         let keel_before = self.bodies.list.first().map(|b| (b.keel_world().y, b.v.y));
         self.bodies.t = self.t;
         let st = if held.is_some() {
-            if self.stepper.held_steps == 0 {
-                self.make_hydrostatic();
-            }
             self.stepper.hold(&mut self.particles, dt, &mut self.bodies)
         } else {
             self.stepper
@@ -311,9 +312,12 @@ impl Simulation {
     }
 
     /// Gives the still water held at rest (`time.hold_still_water`) its hydrostatic pressure,
-    /// ρ g (H − y) below the calm level H, on the fluid and the tank's wall particles, at the
-    /// first held step. Dummy particles take theirs from the wall condition once the fluid is
-    /// stepped; the first pressure solve then starts from this field.
+    /// ρ g (H − y) below the calm level H, on the fluid and the tank's wall particles, when a
+    /// new run starts with a held step (not when the first step already moves the fluid: a
+    /// body that starts within reach leaves the run as it was without the hold). Dummy
+    /// particles take theirs from the wall condition once the fluid is stepped. The first
+    /// pressure solve then starts from this field instead of from zero, and its wall condition
+    /// finds the dummy particles wet or dry from it (`pressure::assemble`).
     fn make_hydrostatic(&mut self) {
         let c = &self.case;
         let (rho_g, level) = (c.physics.density * c.physics.gravity, c.surface_level());
@@ -535,13 +539,17 @@ impl Simulation {
         if !tm.hold_still_water || self.stepper.fluid_stepped() || self.bodies.list.is_empty() {
             return None;
         }
-        let tau = self.out_of_reach_for(0.0)?;
         let rest = tm.end - self.t;
+        if rest <= 0.0 {
+            return None;
+        }
+        let tau = self.out_of_reach_for(0.0)?;
         if !tm.adaptive() {
             return (tau >= tm.dt_max()).then(|| tm.dt_max().min(rest));
         }
+        // The next frame time after t, with the time loop's tolerance for being on one.
         let every = tm.output_interval;
-        let next_frame = ((self.t / every + 1e-9).floor() + 1.0) * every;
+        let next_frame = ((self.t + 1e-9 * tm.dt_max()) / every).floor() * every + every;
         Some(tau.min(next_frame - self.t).min(rest))
     }
 
@@ -897,8 +905,16 @@ impl Simulation {
     /// The summary of the run so far.
     pub fn summary(&self, wall_time: f64, frames: usize) -> Summary {
         let tm = self.stepper.timings;
-        let steps = (self.stepper.steps - self.stepper.held_steps).max(1) as f64;
-        let ms = |s: f64| 1e3 * s / steps;
+        // Per step of the fluid; zero when every step was held.
+        let fluid_steps = self.stepper.steps.saturating_sub(self.stepper.held_steps);
+        let steps = fluid_steps.max(1) as f64;
+        let ms = |s: f64| {
+            if fluid_steps == 0 {
+                0.0
+            } else {
+                1e3 * s / steps
+            }
+        };
         Summary {
             case: self.case.name.clone(),
             wall_time,

@@ -258,7 +258,8 @@ impl Stepper {
     /// bodies move, by step 2's position update and, with no fluid within reach, a velocity
     /// update from gravity alone (their pressure force is zero). The fluid's positions,
     /// velocities and pressures are left as they are, and no neighbour list is built: the
-    /// first step that moves the fluid starts from a fresh search, as a new run does.
+    /// first step that moves the fluid starts from a fresh search, as a new run's first step
+    /// does (and from the held water's hydrostatic pressure, see `Simulation::new`).
     pub fn hold(&mut self, p: &mut Particles, dt: Real, bodies: &mut dyn Coupling) -> StepStats {
         let clock = Instant::now();
         bodies.move_bodies(p, dt);

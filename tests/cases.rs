@@ -291,8 +291,9 @@ fn resumed_run_matches_uninterrupted_run() {
             assert!(sim.t_entry.is_some(), "no entry");
         }
         if name == "held" {
-            // The first checkpoint (step 15) falls among the held steps, the later ones in the
-            // water.
+            // The hold lasts beyond the first checkpoint (step 15); the resume below starts
+            // from the last one, in the water, and the interrupted run further down from one
+            // taken during the hold.
             assert!(
                 summary.held_steps > 15 && summary.held_steps < 30,
                 "{} held steps",
@@ -363,10 +364,12 @@ fn resumed_run_matches_uninterrupted_run() {
             })
             .unwrap();
             assert_eq!(sim.stepper.steps, steps);
-            assert!(
-                read(&a, "series.csv") == read(&c, "series.csv"),
-                "{name}: series.csv differs after a resume in the air"
-            );
+            for f in ["series.csv", "frames/frames.pvd", "frames/frame_00004.vtu"] {
+                assert!(
+                    read(&a, f) == read(&c, f),
+                    "{name}: {f} differs after a resume in the air"
+                );
+            }
         }
     }
     let _ = std::fs::remove_dir_all(&tmp);

@@ -105,7 +105,13 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
         "wedge-tilt0",
         "y = [0.0, 1.0]",
         "y = [0.0, 1.0]\n\n[[fluid]]\nx = [0.0, 0.5]\ny = [1.0, 1.2]",
-        "time.hold_still_water needs still water: fluid[0]",
+        "time.hold_still_water needs still water",
+    ),
+    (
+        "wedge-tilt0",
+        "motion = \"free\"",
+        "motion = \"prescribed\"\nvelocity = [0.0, -1.0]",
+        "time.hold_still_water needs a free body",
     ),
     (
         "wedge-tilt0",

@@ -107,6 +107,7 @@ fn adaptive_step_follows_a_body_only_near_fluid() {
     let v_tow = 2.0;
     let case = wedge("wedge-tilt0", 0.01, |c| {
         narrow(c);
+        c.time.hold_still_water = false; // a prescribed body is not waited for
         let b = c.body.as_mut().unwrap();
         b.start = "rest".into();
         b.drop_height = -0.05;
@@ -227,9 +228,22 @@ fn held_still_water_waits_for_the_falling_body() {
     let fluid: Vec<usize> = (0..start.len())
         .filter(|&i| start.kind[i] == mps::particles::Kind::Fluid)
         .collect();
+    // The tank's wall particles below the calm level are hydrostatic from the start too.
+    let p = &sim.particles;
+    let walls: Vec<usize> = (0..p.len())
+        .filter(|&i| {
+            p.kind[i] == mps::particles::Kind::Wall && p.body[i] == mps::particles::NO_BODY
+        })
+        .collect();
+    assert!(walls.iter().any(|&i| p.p[i] > 0.0));
+    for &i in &walls {
+        assert_eq!(p.p[i], rho_g * (level - p.pos[i].y).max(0.0));
+    }
     let y0 = sim.bodies.list[0].x.y;
+    let end = sim.case.time.end;
     let (mut ends, mut closest) = (Vec::new(), f64::MAX);
     loop {
+        assert!(sim.t < end, "the water was held to the end");
         sim.step().unwrap();
         if sim.stepper.held_steps < sim.stepper.steps {
             break; // the first step of the fluid
@@ -275,6 +289,27 @@ fn held_still_water_waits_for_the_falling_body() {
     assert!(held > 50, "{held} held steps");
     assert!((te - te0).abs() < 0.05 * dt_max);
     assert!((ve - ve0).abs() / ve0 < 0.005);
+
+    // With a fixed step the held steps are that step; and a run that ends before the body
+    // arrives is held throughout.
+    let fixed = wedge("wedge-tilt0", 0.01, |c| {
+        narrow(c);
+        c.time.hold_still_water = true;
+        c.time.dt = mps::case::TimeStep::Fixed(0.002);
+        c.time.end = 0.1;
+    });
+    let mut sim = Simulation::new(fixed);
+    while sim.t < 0.1 - 1e-12 {
+        sim.step().unwrap();
+        assert!(
+            (sim.dt - 0.002).abs() < 1e-15,
+            "a held step of {} s",
+            sim.dt
+        );
+    }
+    assert_eq!(sim.stepper.held_steps, sim.stepper.steps);
+    assert_eq!(sim.stepper.steps, 50);
+    assert!(closest_body_fluid(&sim.particles) > reach);
 }
 
 /// Constant-velocity entry at 3.13 m/s: vertical force per unit width against Wagner and
@@ -480,6 +515,7 @@ fn tilts_reproduce_the_papers_findings() {
 fn held_wedge_force(keel_depth: f64, t0: f64, t1: f64) -> (f64, f64) {
     let case = wedge("wedge-tilt0", 0.01, |c| {
         narrow(c);
+        c.time.hold_still_water = false; // a prescribed body is not waited for
         let b = c.body.as_mut().unwrap();
         b.start = "rest".into();
         b.drop_height = -keel_depth;
@@ -555,6 +591,7 @@ fn floating_body_at_rest_feels_its_buoyancy() {
 fn body_and_fluid_at_rest_stay_at_rest_without_gravity() {
     let case = wedge("wedge-tilt0", 0.02, |c| {
         c.physics.gravity = 0.0;
+        c.time.hold_still_water = false; // a prescribed body is not waited for
         let b = c.body.as_mut().unwrap();
         b.start = "contact".into();
         b.gap = 0.0;
