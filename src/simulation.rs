@@ -549,7 +549,7 @@ impl Simulation {
         }
         // The next frame time after t, with the time loop's tolerance for being on one.
         let every = tm.output_interval;
-        let next_frame = ((self.t + 1e-9 * tm.dt_max()) / every).floor() * every + every;
+        let next_frame = (((self.t + 1e-9 * tm.dt_max()) / every).floor() + 1.0) * every;
         Some(tau.min(next_frame - self.t).min(rest))
     }
 
