@@ -234,8 +234,9 @@ pub struct TimeSpec {
     /// `hold_still_water`: while the fluid has not yet been stepped and every body is free and
     /// out of reach of it, hold the water at rest in its hydrostatic state instead of stepping
     /// it; the bodies fall exactly meanwhile, with `dt = "auto"` in steps that end on the
-    /// frame times (but for the last, which the body's approach sets). Default false. Still water at rest is the exact solution of the flow equations there, but this
-    /// method does not keep it: a start-up transient and the side walls' shear mode
+    /// frame times (but for the last, which the body's approach sets). Default false. Still
+    /// water at rest is the exact solution of the flow equations there, but this method does
+    /// not keep it: a start-up transient and the side walls' shear mode
     /// (docs/validation.md, "Still water") leave the water 0.1–0.3 m/s out of rest by the time
     /// a body dropped from 0.5 m arrives. Holding it gives the body calm water to enter, as a
     /// start at contact (`body.start = "contact"`) does, while the run still starts at the

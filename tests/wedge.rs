@@ -163,14 +163,7 @@ fn long_steps_through_air_stay_out_of_reach_of_the_water() {
         assert!(sim.dt <= dt_air * (1.0 + 1e-12));
         if sim.dt > dt_max * (1.0 + 1e-12) {
             long += 1;
-            let p = &sim.particles;
-            let fluid: Vec<usize> = (0..p.len())
-                .filter(|&i| p.kind[i] == mps::particles::Kind::Fluid)
-                .collect();
-            let d = (0..p.len())
-                .filter(|&i| p.body[i] != mps::particles::NO_BODY)
-                .flat_map(|i| fluid.iter().map(move |&j| (p.pos[i] - p.pos[j]).norm()))
-                .fold(f64::MAX, f64::min);
+            let d = closest_body_fluid(&sim.particles);
             assert!(
                 d > reach,
                 "a body particle {d} m from the fluid after a step of {} s at t = {}",
