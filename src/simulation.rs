@@ -905,16 +905,17 @@ impl Simulation {
     /// The summary of the run so far.
     pub fn summary(&self, wall_time: f64, frames: usize) -> Summary {
         let tm = self.stepper.timings;
-        // Per step of the fluid; zero when every step was held.
+        // Per step of the fluid; zero when every step was held (the held steps' time is in
+        // `rest`, so it must not be spread over a made-up step).
         let fluid_steps = self.stepper.steps.saturating_sub(self.stepper.held_steps);
-        let steps = fluid_steps.max(1) as f64;
-        let ms = |s: f64| {
+        let per_step = |x: f64| {
             if fluid_steps == 0 {
                 0.0
             } else {
-                1e3 * s / steps
+                x / fluid_steps as f64
             }
         };
+        let ms = |s: f64| 1e3 * per_step(s);
         Summary {
             case: self.case.name.clone(),
             wall_time,
@@ -930,7 +931,7 @@ impl Simulation {
                 rest: ms(tm.rest),
                 total: ms(tm.total()),
             },
-            ppe_iterations_mean: self.stepper.ppe_iterations_total as f64 / steps,
+            ppe_iterations_mean: per_step(self.stepper.ppe_iterations_total as f64),
             ppe_failures: self.ppe_failures,
             wall_corrections: self.wall_corrections,
             frames,
