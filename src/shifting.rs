@@ -8,10 +8,19 @@
 //! at most about ε l0 per step. This is the concentration-gradient shift of Xu et al. (2009) and
 //! Lind et al. (2012), δr ∝ −∇C, with the number-density asymmetry standing in for −∇C.
 //!
-//! Only fluid particles that are neither free-surface particles nor neighbours of one are
-//! shifted: at the surface the asymmetry is the surface's normal, not disorder, and a shift
-//! there would move the surface itself. Velocities are not interpolated to the new positions:
-//! the shift is a fraction of a per cent of the flow's own displacement per step.
+//! Interior fluid particles, neither free-surface particles nor neighbours of one, move by that
+//! shift. At the surface the asymmetry is the surface's normal, not disorder, and a shift along
+//! it would move the surface itself; there a particle moves along the surface only, by
+//! ε l0 (I − n̂ ⊗ n̂) ⟨G⟩_i / |G|⁰, with n̂ = ⟨F⟩_i/|⟨F⟩_i| and ⟨G⟩ the asymmetry of the nearest
+//! shell alone ([`near_asymmetry_at`]), which sees a pair crowding along the surface that the
+//! wider sum of eq. (10) averages away. This is the surface treatment of Lind et al. (2012) and
+//! of the optimized shifting of Khayyer, Gotoh & Shimizu (2017). It matters with the corrected
+//! gradient ([`crate::operators::corrected_gradient_at`]), which has no repulsion: without it,
+//! still water 1 m deep at l0 = 0.01 m (`hydrostatic`) gathers its surface particles into
+//! clusters at 1.6 n⁰ next to the side walls, flagged surface with P = 0 and so never pushed
+//! apart, and blows up at 1.85 s; with it the same water runs its 2 s.
+//! Velocities are not interpolated to the new positions: the shift is a fraction of a per cent
+//! of the flow's own displacement per step.
 //!
 //! The projection of eq. (9) corrects the divergence of the velocity, not the arrangement of the
 //! particles, and an irregular arrangement makes the operators' errors, and so the pressure,
@@ -23,35 +32,80 @@ use crate::neighbors::{Neighbors, Pairs};
 use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
 
-/// The shift δr_i of particle `i` with `pairs`, from its asymmetry `f` (eq. 10) at r*; zero for
-/// particles that are not interior fluid particles.
+/// The shift δr_i of particle `i` with `pairs` and the positions `pos` at r*, from its
+/// asymmetry `f` (eq. 10) there; zero for particles that are not fluid particles. Interior
+/// particles move by ε l0 ⟨F⟩/|F|⁰; a surface particle or a neighbour of one moves along the
+/// surface only, by ε l0 (I − n̂ ⊗ n̂)⟨G⟩/|G|⁰ (see the module notes).
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub fn shift_at(
     pairs: Pairs,
     r: &Reference,
     eps: Real,
     f: Vector,
+    pos: &[Vector],
     kind: &[Kind],
     surface: &[bool],
     i: usize,
 ) -> Vector {
-    if kind[i] != Kind::Fluid || surface[i] || pairs.j.iter().any(|&j| surface[j as usize]) {
+    if kind[i] != Kind::Fluid {
         return Vector::ZERO;
     }
-    (eps * r.l0 / r.f0) * f
+    if !surface[i] && !pairs.j.iter().any(|&j| surface[j as usize]) {
+        return (eps * r.l0 / r.f0) * f;
+    }
+    let fn_ = f.norm();
+    if fn_ == 0.0 {
+        return Vector::ZERO;
+    }
+    let n = (1.0 / fn_) * f;
+    let g = near_asymmetry_at(pairs, r, pos, i);
+    let t = g - g.dot(n) * n;
+    (eps * r.l0 / NEAR_G0) * t
 }
 
-/// Shifts every interior fluid particle of `p` by [`shift_at`], with the lists `nb` and the
-/// asymmetry `f` found at r*, in place: a shift reads the flags and the asymmetry, never the
-/// positions.
-pub fn apply(p: &mut Particles, nb: &Neighbors, r: &Reference, eps: Real, f: &[Vector]) {
+/// Radius of the nearest shell, in l0: the four nearest neighbours of the lattice and the four
+/// diagonal ones (√2 l0), not the second shell (2 l0).
+pub const NEAR_RADIUS: Real = 1.5;
+
+/// |G|⁰: |⟨G⟩| of a particle on the flat surface of a half-filled lattice, its neighbour below
+/// (weight 1/2) and the two diagonal ones below (weight 1.5/√2 − 1, at 45°).
+const NEAR_G0: Real =
+    0.5 + 2.0 * std::f64::consts::FRAC_1_SQRT_2 * (NEAR_RADIUS / std::f64::consts::SQRT_2 - 1.0);
+
+/// ⟨G⟩_i = Σ_{|r_ij| < 1.5 l0} (r_i − r_j)/|r_ij| · (1.5 l0/|r_ij| − 1): the asymmetry of the
+/// nearest shell only, pointing away from the closest neighbours.
+#[inline]
+pub fn near_asymmetry_at(pairs: Pairs, r: &Reference, pos: &[Vector], i: usize) -> Vector {
+    let rs = NEAR_RADIUS * r.l0;
+    let mut g = Vector::ZERO;
+    for k in 0..pairs.j.len() {
+        let d = pairs.d(pos, i, k);
+        let dist = d.norm();
+        if dist < rs && dist > 0.0 {
+            g += (-(rs / dist - 1.0) / dist) * d;
+        }
+    }
+    g
+}
+
+/// Shifts every fluid particle of `p` by [`shift_at`], with the lists `nb`, the positions
+/// `pos_star` and the asymmetry `f` found at r*, in place.
+pub fn apply(
+    p: &mut Particles,
+    nb: &Neighbors,
+    r: &Reference,
+    eps: Real,
+    f: &[Vector],
+    pos_star: &[Vector],
+) {
     let Particles {
         pos, kind, surface, ..
     } = p;
     pos.par_iter_mut()
         .enumerate()
         .with_min_len(1024)
-        .for_each(|(i, x)| *x += shift_at(nb.of(i), r, eps, f[i], kind, surface, i));
+        .for_each(|(i, x)| *x += shift_at(nb.of(i), r, eps, f[i], pos_star, kind, surface, i));
 }
 
 #[cfg(test)]
@@ -82,6 +136,7 @@ mod tests {
             &r,
             0.02,
             f[centre],
+            &p.pos,
             &p.kind,
             &p.surface,
             centre,
@@ -94,15 +149,21 @@ mod tests {
         let i = (0..p.len())
             .find(|&i| (p.pos[i] - Vector::new(0.3 * l0, 0.0)).norm() < 1e-12)
             .unwrap();
-        let s = shift_at(nb.of(i), &r, 0.02, f[i], &p.kind, &p.surface, i);
+        let s = shift_at(nb.of(i), &r, 0.02, f[i], &p.pos, &p.kind, &p.surface, i);
         assert!(
             s.x < 0.0 && s.x.abs() < 0.02 * l0 && s.y.abs() < 1e-9 * l0,
             "{s:?}"
         );
-        // A neighbour of a surface particle is not shifted.
+        // Next to the surface, a particle moves along it only: the same displacement toward
+        // +x, with the surface normal along y, gives no shift across.
         let j = nb.of(i).j[0] as usize;
         p.surface[j] = true;
-        let s = shift_at(nb.of(i), &r, 0.02, f[i], &p.kind, &p.surface, i);
-        assert_eq!(s, Vector::ZERO);
+        let up = Vector::new(0.0, r.f0);
+        let s = shift_at(nb.of(i), &r, 0.02, up, &p.pos, &p.kind, &p.surface, i);
+        assert!(s.x < 0.0 && s.y.abs() < 1e-12 * l0, "{s:?}");
+        // Normal to the crowding, nothing moves.
+        let side = Vector::new(r.f0, 0.0);
+        let s = shift_at(nb.of(i), &r, 0.02, side, &p.pos, &p.kind, &p.surface, i);
+        assert!(s.norm() < 1e-12 * l0, "{s:?}");
     }
 }

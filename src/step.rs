@@ -25,7 +25,9 @@
 //!    cavitation model, a free-surface particle flow cannot sustain tension, and the tensile
 //!    pairwise forces of eq. (3) at negative pressure make particles cluster. Turning it off keeps
 //!    the raw solution.
-//! 7. **Correction.** u' = −(Δt/ρ) ⟨∇P^{n+1}⟩ by eq. (3) at r*; u^{n+1} = u* + u',
+//! 7. **Correction.** u' = −(Δt/ρ) ⟨∇P^{n+1}⟩ at r*, by eq. (3) in the form that
+//!    `pressure.gradient` chooses (the local minimum subtracted by default, or the corrected
+//!    gradient of [`operators::corrected_gradient_at`]); u^{n+1} = u* + u',
 //!    r^{n+1} = r* + Δt u'.
 //! 8. **Shifting and collisions.** With `shifting.coefficient`, interior fluid particles are
 //!    shifted away from crowded neighbours ([`crate::shifting`], not in the paper); then the
@@ -504,8 +506,8 @@ impl Stepper {
         Ok(st)
     }
 
-    /// Steps 7 and 8: the correction u' = −(Δt/ρ) ⟨∇P^{n+1}⟩ by eq. (3) at r* (the local-minimum
-    /// form with `pressure.gradient = "local-minimum"`), u^{n+1} = u* + u' and
+    /// Steps 7 and 8: the correction u' = −(Δt/ρ) ⟨∇P^{n+1}⟩ at r* in the form of
+    /// `pressure.gradient`, u^{n+1} = u* + u' and
     /// r^{n+1} = r* + Δt u' for the fluid; the bodies take the pressure; then the collision
     /// model separates pairs that came closer than d_c.
     fn correction(
@@ -518,11 +520,21 @@ impl Stepper {
     ) {
         let (r, nb, rho) = (self.reference, &self.nb, self.rho);
         let head = rho * self.gravity;
-        let offset = match self.gradient {
-            GradientForm::Conservative => operators::Offset::Zero,
-            GradientForm::LocalMinimum => operators::Offset::LocalMinimum(&p.kind),
+        let dummies = Some((&p.kind[..], head));
+        let grad = match self.gradient {
+            GradientForm::Conservative => {
+                operators::gradient_offset(nb, &r, &p.pos, &p.p, dummies, operators::Offset::Zero)
+            }
+            GradientForm::LocalMinimum => operators::gradient_offset(
+                nb,
+                &r,
+                &p.pos,
+                &p.p,
+                dummies,
+                operators::Offset::LocalMinimum(&p.kind),
+            ),
+            GradientForm::Corrected => operators::corrected_gradient(nb, &r, &p.pos, &p.p, dummies),
         };
-        let grad = operators::gradient_offset(nb, &r, &p.pos, &p.p, Some((&p.kind, head)), offset);
         bodies.pressure_solved(p, dt, t + dt);
         clock.lap(&mut self.timings.operators);
         let c = dt / rho;
@@ -539,7 +551,14 @@ impl Stepper {
                 }
             });
         if self.shifting > 0.0 {
-            shifting::apply(p, &self.nb, &r, self.shifting, &self.asymmetry);
+            shifting::apply(
+                p,
+                &self.nb,
+                &r,
+                self.shifting,
+                &self.asymmetry,
+                &self.pos_star,
+            );
         }
         self.collision
             .apply(p, &self.nb, dt, &mut self.collision_du);

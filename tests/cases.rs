@@ -39,25 +39,49 @@ fn floor_pressure(sim: &Simulation) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
+/// The largest kinetic energy (J/m) after 0.1 s of `sim` run to its end.
+fn run_kinetic_energy(sim: &mut Simulation, steps: usize, dt: f64) -> f64 {
+    let ke = sim
+        .columns()
+        .iter()
+        .position(|c| c == "kinetic_energy")
+        .unwrap();
+    let mut ke_max: f64 = 0.0;
+    for k in 0..steps {
+        sim.step().unwrap();
+        if (k + 1) as f64 * dt > 0.1 {
+            ke_max = ke_max.max(sim.row()[ke]);
+        }
+    }
+    ke_max
+}
+
 /// Still water 1 m deep at l0 = 0.02 m (50 particles deep), dt = 0.001 s (the paper's
-/// g·dt²/l0), 1 s of simulated time.
+/// g·dt²/l0), the preset's 2 s, with the preset's corrected gradient and shifting.
 #[test]
 fn still_water_stays_hydrostatic() {
-    let case = preset(
-        "hydrostatic",
-        Overrides {
-            l0: Some(0.02),
-            dt: Some(0.001),
-            end_time: Some(1.0),
-        },
-    );
+    let o = Overrides {
+        l0: Some(0.02),
+        dt: Some(0.001),
+        end_time: Some(2.0),
+    };
+    let case = preset("hydrostatic", o.clone());
     let (rho, g, h, l0) = (case.physics.density, case.physics.gravity, 1.0, 0.02);
     let mut sim = Simulation::new(case);
     let y_top = h - 0.5 * l0;
-    let steps = 1000;
+    let steps = 2000;
+    let ke = sim
+        .columns()
+        .iter()
+        .position(|c| c == "kinetic_energy")
+        .unwrap();
     let mut bottom = Vec::new();
+    let mut ke_max: f64 = 0.0;
     for k in 0..steps {
         sim.step().unwrap();
+        if k >= 100 {
+            ke_max = ke_max.max(sim.row()[ke]);
+        }
         if k >= steps - 100 {
             bottom.push(floor_pressure(&sim));
         }
@@ -89,18 +113,26 @@ fn still_water_stays_hydrostatic() {
         }
     }
     let rms = (s2 / n as f64).sqrt() / (rho * g * h);
+    // The same water with eq. (3)'s local-minimum form and no shifting, the wedge presets'
+    // gradient: its shear mode.
+    let mut old = preset("hydrostatic", o);
+    old.pressure.gradient = mps::io::case::GradientForm::LocalMinimum;
+    old.shifting.coefficient = 0.0;
+    let ke_old = run_kinetic_energy(&mut Simulation::new(old), steps, 0.001);
     println!(
-        "still water at 1 s: bottom pressure {:.0} Pa vs {:.0} ({:.2}%), RMS error {:.2}% of rho g H, max surface |dy| {:.4} m ({:.2} l0), escaped {}",
+        "still water at 2 s: bottom pressure {:.0} Pa vs {:.0} ({:.2}%), RMS error {:.2}% of rho g H, max surface |dy| {:.4} m ({:.2} l0), escaped {}; largest kinetic energy after 0.1 s {:.3} J/m (local-minimum gradient, no shifting: {:.3} J/m)",
         p_bottom,
         exact_bottom,
         100.0 * e_bottom,
         100.0 * rms,
         dy_max,
         dy_max / l0,
-        escaped
+        escaped,
+        ke_max,
+        ke_old
     );
-    assert!(e_bottom < 0.03, "bottom pressure error {e_bottom}");
-    assert!(rms < 0.05, "RMS pressure error {rms}");
+    assert!(e_bottom < 0.01, "bottom pressure error {e_bottom}");
+    assert!(rms < 0.01, "RMS pressure error {rms}");
     assert_eq!(escaped, 0, "fluid particles outside the tank");
     // The walls held by themselves: the geometric guard never had to act.
     assert_eq!(
@@ -109,6 +141,14 @@ fn still_water_stays_hydrostatic() {
         "fluid particles put back by the wall guard"
     );
     assert!(dy_max < l0, "free surface moved {dy_max} m");
+    // The shear mode is gone: the water's kinetic energy stays a tenth of the local-minimum
+    // gradient's at most, and below 0.5 J/m (the potential energy of lifting the whole tonne
+    // of water by 0.05 mm).
+    assert!(ke_max < 0.5, "kinetic energy {ke_max} J/m");
+    assert!(
+        ke_max < 0.1 * ke_old,
+        "kinetic energy {ke_max} vs {ke_old} J/m"
+    );
 }
 
 /// Linear interpolation of a time series at `t`.

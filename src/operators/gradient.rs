@@ -103,6 +103,77 @@ pub fn gradient_at(
     r.grad_coef() * g
 }
 
+/// Pairs spanning less than this fraction of the full lattice's moment determinant leave the
+/// corrected gradient uncorrected.
+///
+/// The correction inverts the moment matrix of the pairs, which is singular where they lie
+/// nearly on a line (a particle of a one-particle sheet or a lone droplet). A tenth of the full
+/// lattice's determinant (n⁰/D)² keeps every particle of a flat surface, a wall corner and a
+/// jet two particles thick corrected, and falls back only where the inverse would amplify the
+/// pressure differences tenfold or more.
+pub const CORRECTION_MIN_DETERMINANT: Real = 0.1;
+
+/// The first-order corrected gradient at particle `i` (`pressure.gradient = "corrected"`; not in
+/// the paper): the pressure differences of eq. (3), with the moment matrix of the pairs inverted,
+///
+/// ⟨∇φ⟩_i = M_i⁻¹ Σ_{j≠i} (φ_j − φ_i) r_ij w_ij / |r_ij|²,  M_i = Σ_{j≠i} w_ij r_ij ⊗ r_ij / |r_ij|²,
+///
+/// r_ij = r_j − r_i, |r_ij| not below [`GRADIENT_MIN_DISTANCE`]·l0 in both sums (which keeps
+/// it exact). It is exact for a linear field on any arrangement whose pairs span the plane,
+/// truncated supports (a free surface, a wall corner) included, and a uniform pressure exerts
+/// no force: there is no repulsion term, and so none of the negative shear stiffness that the
+/// repulsion of eq. (3) gives a square lattice ([`gradient_at`]). Nor does anything keep the
+/// arrangement regular; [`crate::shifting`] does that. This is the corrected gradient of
+/// Randles & Libersky (1996) and Bonet & Lok (1999) in MPS form, used by Khayyer & Gotoh
+/// (2011). With fewer pairs than [`CORRECTION_MIN_DETERMINANT`] allows, it is the uncorrected
+/// difference form (D/n⁰) Σ (φ_j − φ_i) r_ij w_ij/|r_ij|². Dummy neighbours take
+/// [`dummy_pressure`], as in [`gradient_at`].
+#[inline]
+pub fn corrected_gradient_at(
+    pairs: Pairs,
+    r: &Reference,
+    pos: &[Vector],
+    phi: &[Real],
+    dummies: Option<(&[Kind], Vector)>,
+    i: usize,
+) -> Vector {
+    let floor2 = (GRADIENT_MIN_DISTANCE * r.l0).powi(2);
+    let (mut g, mut mxx, mut mxy, mut myy) = (Vector::ZERO, 0.0, 0.0, 0.0);
+    for (k, &w) in pairs.w.iter().enumerate() {
+        let j = pairs.j[k] as usize;
+        let d = pairs.d(pos, i, k);
+        let pj = match dummies {
+            Some((kind, head)) if kind[j] == Kind::Dummy => dummy_pressure(phi[i], head, d),
+            _ => phi[j],
+        };
+        let q = w / d.norm2().max(floor2);
+        g += ((pj - phi[i]) * q) * d;
+        mxx += q * d.x * d.x;
+        mxy += q * d.x * d.y;
+        myy += q * d.y * d.y;
+    }
+    let det = mxx * myy - mxy * mxy;
+    let full = 1.0 / (r.grad_coef() * r.grad_coef());
+    if det > CORRECTION_MIN_DETERMINANT * full {
+        Vector::new((myy * g.x - mxy * g.y) / det, (mxx * g.y - mxy * g.x) / det)
+    } else {
+        r.grad_coef() * g
+    }
+}
+
+/// [`corrected_gradient_at`] of every particle.
+pub fn corrected_gradient(
+    nb: &Neighbors,
+    r: &Reference,
+    pos: &[Vector],
+    phi: &[Real],
+    dummies: Option<(&[Kind], Vector)>,
+) -> Vec<Vector> {
+    per_particle(phi.len(), |i| {
+        corrected_gradient_at(nb.of(i), r, pos, phi, dummies, i)
+    })
+}
+
 /// [`gradient_at`] of every particle, with the offset `offset`.
 pub fn gradient_offset(
     nb: &Neighbors,
@@ -149,6 +220,50 @@ mod tests {
                 gm[i]
             );
         }
+    }
+
+    #[test]
+    fn corrected_gradient_is_exact_for_a_linear_field_on_a_jittered_lattice_and_at_its_edges() {
+        // φ = 3x − 2y + 5 on a lattice jittered by ±10 % of l0: every particle whose pairs span
+        // the plane, edges and corners included, has ∇φ = (3, −2); eq. (3)'s is off.
+        let n = 20;
+        let (p, r, nb, _) = fixture(n, 0.2);
+        let phi: Vec<Real> = p.pos.iter().map(|q| 3.0 * q.x - 2.0 * q.y + 5.0).collect();
+        let g = corrected_gradient(&nb, &r, &p.pos, &phi, None);
+        let plain = gradient(&nb, &r, &p.pos, &phi, None);
+        let exact = Vector::new(3.0, -2.0);
+        for (i, gi) in g.iter().enumerate() {
+            assert!((*gi - exact).norm() < 1e-9, "{i}: {gi:?}");
+        }
+        let worst = plain
+            .iter()
+            .map(|gi| (*gi - exact).norm())
+            .fold(0.0, Real::max);
+        assert!(worst > 1.0, "eq. (3) at the edge: {worst}");
+        // A uniform pressure exerts no force.
+        let uniform = vec![7.0e3; p.len()];
+        let g = corrected_gradient(&nb, &r, &p.pos, &uniform, None);
+        assert!(g.iter().all(|gi| gi.norm() == 0.0));
+    }
+
+    #[test]
+    fn corrected_gradient_falls_back_on_a_line_of_particles() {
+        // Particles on a line: the moment matrix is singular; the difference form is used.
+        let l0 = 0.01;
+        let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+        let mut p = crate::particles::Particles::default();
+        for a in 0..5 {
+            p.push(
+                Vector::new(a as Real * l0, 0.0),
+                Kind::Fluid,
+                crate::particles::NO_BODY,
+            );
+        }
+        let nb = crate::neighbors::build(&p, &r).unwrap();
+        let phi: Vec<Real> = p.pos.iter().map(|q| 2.0 * q.x).collect();
+        let g = corrected_gradient(&nb, &r, &p.pos, &phi, None);
+        assert!(g.iter().all(|gi| gi.x.is_finite() && gi.y == 0.0));
+        assert!(g[2].x > 0.0);
     }
 
     #[test]

@@ -4,6 +4,7 @@
 //! | equation | unit (one particle) | all particles |
 //! | --- | --- | --- |
 //! | (3) gradient | [`gradient_at`] | [`gradient`], [`gradient_offset`] |
+//! | corrected gradient (not in the paper) | [`corrected_gradient_at`] | [`corrected_gradient`] |
 //! | (5) number density | [`number_density_at`] | [`number_density`] |
 //! | (6) divergence | [`divergence_at`] | [`divergence`] |
 //! | (7) Laplacian | [`laplacian_at`], [`laplacian_vector_at`] | [`laplacian`], [`laplacian_vector`] |
@@ -48,8 +49,9 @@ mod number_density;
 pub use asymmetry::{asymmetry, asymmetry_at};
 pub use divergence::{divergence, divergence_at};
 pub use gradient::{
-    GRADIENT_MIN_DISTANCE, Offset, dummy_pressure, gradient, gradient_at, gradient_offset,
-    local_minimum, local_minimum_at,
+    CORRECTION_MIN_DETERMINANT, GRADIENT_MIN_DISTANCE, Offset, corrected_gradient,
+    corrected_gradient_at, dummy_pressure, gradient, gradient_at, gradient_offset, local_minimum,
+    local_minimum_at,
 };
 pub use laplacian::{laplacian, laplacian_at, laplacian_vector, laplacian_vector_at};
 pub use number_density::{number_density, number_density_at};

@@ -101,4 +101,8 @@ pub enum GradientForm {
     Conservative,
     /// `"local-minimum"`: eq. (3) with the local minimum subtracted, (P_i + P_j − 2 P̂_i).
     LocalMinimum,
+    /// `"corrected"`: (P_j − P_i) with the moment matrix of the pairs inverted, exact for a
+    /// linear pressure on any arrangement and without repulsion; needs `[shifting]` to keep
+    /// the particles regular (`operators::corrected_gradient_at`).
+    Corrected,
 }

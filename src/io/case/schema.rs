@@ -353,8 +353,9 @@ pub struct PressureSpec {
     pub max_failures: usize,
     /// `clamp_negative`: set negative pressures to zero after the solve; default true.
     pub clamp_negative: bool,
-    /// `gradient`: "conservative" (eq. 3, (P_i + P_j)) or "local-minimum"
-    /// ((P_i + P_j − 2 P̂_i), P̂_i the local minimum); default "local-minimum" (see `step`).
+    /// `gradient`: "conservative" (eq. 3, (P_i + P_j)), "local-minimum"
+    /// ((P_i + P_j − 2 P̂_i), P̂_i the local minimum) or "corrected" ((P_j − P_i) with the
+    /// moment matrix inverted); default "local-minimum" (see `step`).
     pub gradient: GradientForm,
     /// `sound_speed`: the effective sound speed c (m/s) of the compressibility term of the PPE
     /// (see `pressure`); absent: the incompressible eq. (9) of the paper.
