@@ -16,7 +16,8 @@
 //!    eq. (6), the three operators called for each particle as soon as step 3 has found its
 //!    pairs; surface particles by eq. (11) with the density pre-filter and the body-contact rule of
 //!    [`crate::surface`]. Surface particles, and wall particles with no fluid neighbour, are
-//!    Dirichlet particles with P = 0.
+//!    Dirichlet particles, with P = 0 or, with `surface.pressure = "half-spacing"`, the head of
+//!    half a spacing ([`crate::surface::surface_pressure_at`]).
 //! 5. **Pressure.** The mixed-source PPE eq. (9) with ⟨∇·u*⟩ by eq. (6), with the
 //!    compressibility term of `pressure.sound_speed` when the case sets one, is assembled
 //!    ([`crate::pressure`]) and solved for P^{n+1}, warm-started from Pⁿ.
@@ -225,6 +226,7 @@ impl Stepper {
                 alpha: case.surface.alpha,
                 density_threshold: case.surface.density_threshold,
                 contact_distance: case.surface.contact_distance * l0,
+                pressure: case.surface.pressure,
             },
             nb: Neighbors::default(),
             system: pressure::PressureSystem::default(),
@@ -430,9 +432,27 @@ impl Stepper {
         (dirichlet, source)
     }
 
+    /// The pressure of each particle if it is a Dirichlet one
+    /// ([`crate::surface::surface_pressure_at`]).
+    fn surface_pressure(&self, p: &Particles) -> Vec<Real> {
+        let (mode, l0, head) = (
+            self.detector.pressure,
+            self.reference.l0,
+            self.rho * self.gravity,
+        );
+        let f = &self.asymmetry;
+        (0..p.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|i| {
+                crate::surface::surface_pressure_at(mode, p.kind[i], p.surface[i], f[i], head, l0)
+            })
+            .collect()
+    }
+
     /// Steps 5 and 6: the PPE of eq. (9) assembled at r* (dummy particles take the hydrostatic
     /// continuation of their neighbour's pressure) and solved for P^{n+1}, warm-started from
-    /// Pⁿ; then scattered to the particles, zero at Dirichlet particles, and negative pressures
+    /// Pⁿ; then scattered to the particles, with the given pressure at Dirichlet particles, and negative pressures
     /// clamped to zero with `pressure.clamp_negative`.
     fn pressure(
         &mut self,
@@ -443,9 +463,11 @@ impl Stepper {
         clock: &mut Clock,
     ) -> Result<SolveStats, String> {
         let r = self.reference;
+        let dirichlet_value = self.surface_pressure(p);
         let ppe = pressure::PpeInput {
             kind: &p.kind,
             dirichlet,
+            dirichlet_value: &dirichlet_value,
             nb: &self.nb,
             pos: &p.pos,
             reference: &r,
@@ -465,7 +487,7 @@ impl Stepper {
             .with_min_len(1024)
             .map(|&i| {
                 if dirichlet[i as usize] {
-                    0.0
+                    dirichlet_value[i as usize]
                 } else {
                     p.p[i as usize]
                 }
@@ -492,7 +514,9 @@ impl Stepper {
         let clamp = self.clamp;
         p.p.par_iter_mut().enumerate().for_each(|(i, pi)| {
             let u = sys.unknown_of[i];
-            let v = if u == NOT_UNKNOWN || dirichlet[i] {
+            let v = if dirichlet[i] {
+                dirichlet_value[i]
+            } else if u == NOT_UNKNOWN {
                 0.0
             } else {
                 x[u as usize]

@@ -31,7 +31,21 @@
 //! kicked; this is why it is not on by default.
 //! Tank walls are left to the asymmetry test: the validated still-water and dam-break results
 //! were obtained that way, and no tank wall enters the fluid at speed.
+//!
+//! **The surface particles' pressure** (`surface.pressure`; not in the paper, which sets P = 0).
+//! A surface particle's centre lies half a spacing inside the fluid it stands for, and in still
+//! water the pressure there is ρ g l0/2, not zero. With `"half-spacing"` a fluid surface particle
+//! takes P = ρ max(0, −g·n̂) l0/2 ([`surface_pressure_at`]), n̂ = ⟨F⟩/|⟨F⟩| the outward normal of
+//! eq. (10): the full half-spacing head under a level surface, none at a vertical or overhanging
+//! one. Wall particles flagged surface keep P = 0. With P = 0 the fluid's pressure is that of a
+//! surface at the particle centres, l0/2 below the surface of the water they stand for, while a
+//! wall particle level with the top row takes the true ρ g l0/2 from its PPE row; the top fluid
+//! particle beside each side wall is pushed off the wall by that difference. Measured on the
+//! `hydrostatic` preset (corrected gradient, l0 = 0.01 m, 2 s): the largest fluid speed after
+//! 0.1 s falls from 0.53 to 0.21 m/s. The term is ρ g l0/2 = 49 Pa at l0 = 0.01 m, nothing
+//! beside impact pressures: the constant-velocity wedge's mean force moves by 0.3 %.
 
+use crate::io::case::SurfacePressure;
 use crate::kernel::Reference;
 use crate::math::{Real, Vector};
 use crate::neighbors::Neighbors;
@@ -48,6 +62,30 @@ pub struct SurfaceDetector {
     /// Body contact: fluid with a body's wall particle closer than this (m) is never surface
     /// (zero: off).
     pub contact_distance: Real,
+    /// The pressure of the surface particles.
+    pub pressure: SurfacePressure,
+}
+
+/// The pressure of particle `i` if it is a Dirichlet particle: with
+/// [`SurfacePressure::HalfSpacing`], for a fluid surface particle with asymmetry `f` (eq. 10),
+///
+/// P_i = max(0, −ρg·n̂) l0/2,  n̂ = ⟨F⟩_i/|⟨F⟩_i|,
+///
+/// `head` = ρ g; zero for every other particle and with [`SurfacePressure::Zero`].
+#[inline]
+pub fn surface_pressure_at(
+    mode: SurfacePressure,
+    kind: Kind,
+    surface: bool,
+    f: Vector,
+    head: Vector,
+    l0: Real,
+) -> Real {
+    let norm = f.norm();
+    if mode == SurfacePressure::Zero || kind != Kind::Fluid || !surface || norm == 0.0 {
+        return 0.0;
+    }
+    (-0.5 * l0 * head.dot(f) / norm).max(0.0)
 }
 
 impl SurfaceDetector {
@@ -88,5 +126,29 @@ impl SurfaceDetector {
                 let j = nb.j[k] as usize;
                 kind[j] == Kind::Wall && body[j] != NO_BODY && nb.d(pos, i, k).norm2() < contact2
             })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_surface_particle_takes_the_head_of_half_a_spacing_along_its_normal() {
+        let (head, l0) = (Vector::new(0.0, -9800.0), 0.01);
+        let at = |mode, kind, surface, f| surface_pressure_at(mode, kind, surface, f, head, l0);
+        let up = Vector::new(0.0, 2.0);
+        let half = SurfacePressure::HalfSpacing;
+        // A level surface: ρ g l0/2.
+        assert!((at(half, Kind::Fluid, true, up) - 49.0).abs() < 1e-12);
+        // Tilted by 60°: half of it; vertical or overhanging: none.
+        let tilted = Vector::new(3f64.sqrt(), 1.0);
+        assert!((at(half, Kind::Fluid, true, tilted) - 24.5).abs() < 1e-12);
+        assert_eq!(at(half, Kind::Fluid, true, Vector::new(1.0, 0.0)), 0.0);
+        assert_eq!(at(half, Kind::Fluid, true, Vector::new(0.0, -1.0)), 0.0);
+        // Not a fluid surface particle, or the paper's condition: zero.
+        assert_eq!(at(half, Kind::Fluid, false, up), 0.0);
+        assert_eq!(at(half, Kind::Wall, true, up), 0.0);
+        assert_eq!(at(SurfacePressure::Zero, Kind::Fluid, true, up), 0.0);
     }
 }

@@ -8,8 +8,8 @@
 //!
 //! Σ_j W_ij (P_i − P_j) = −(n⁰λ/(2D)) · source_i,
 //!
-//! whose matrix has A_ii = Σ_j W_ij over fluid and wall neighbours (Dirichlet ones included:
-//! their P_j = 0 moves nothing to the right-hand side) and A_ij = −W_ij for unknown neighbours j,
+//! whose matrix has A_ii = Σ_j W_ij over fluid and wall neighbours (Dirichlet ones included,
+//! which move W_ij P_j to the right-hand side) and A_ij = −W_ij for unknown neighbours j,
 //! with the weights W_ij rounded to single precision (see `single`: an exact `f32` copy).
 //! Dummy neighbours take P_j := max(P_i + ρ g·(r_j − r_i), 0) (see `operators::dummy_pressure`),
 //! the branch chosen with the previous step's P_i: where the continuation is non-negative a dummy
@@ -34,9 +34,10 @@
 //! density error, P/(ρc²), to stay small. Every row becomes strictly diagonally dominant, so
 //! no group of unknowns needs tying to P = 0.
 //!
-//! Dirichlet particles (P = 0) are the free-surface particles and the wall particles without a
-//! fluid neighbour. They keep a row of their own, the identity row n⁰·P_i = 0, and have no column
-//! elsewhere, so the system has one row per fluid or wall particle whatever the free surface
+//! Dirichlet particles are the free-surface particles and the wall particles without a fluid
+//! neighbour, with a given pressure (zero, or the surface's of `surface::surface_pressure_at`).
+//! They keep a row of their own, the identity row n⁰·P_i = n⁰·P_given, and have no column
+//! elsewhere: a free neighbour's row moves W_ij P_given to its right-hand side, so the system has one row per fluid or wall particle whatever the free surface
 //! does and a preconditioner can be reused from step to step (see `crate::linalg::krylov`). A connected group of unknowns with no Dirichlet neighbour (fluid trapped with
 //! no free surface, which the continuous problem leaves defined only up to a constant) gets its
 //! first particle tied to P = 0 by doubling its diagonal: the system stays symmetric positive
@@ -142,8 +143,10 @@ impl Default for PressureSystem {
 pub struct PpeInput<'a> {
     /// The particle kinds.
     pub kind: &'a [Kind],
-    /// Per particle: a Dirichlet particle (P = 0).
+    /// Per particle: a Dirichlet particle, whose pressure is given.
     pub dirichlet: &'a [bool],
+    /// Per particle: the pressure of a Dirichlet particle (read only where `dirichlet` holds).
+    pub dirichlet_value: &'a [Real],
     /// The neighbour lists at r*.
     pub nb: &'a Neighbors,
     /// The positions r* the lists were built at.

@@ -179,7 +179,7 @@ pub(super) fn write_row(
         out.vals[0] = r.n0_lap;
         return RowSums {
             diag: r.n0_lap,
-            rhs: 0.0,
+            rhs: r.n0_lap * input.dirichlet_value[i],
             anchored: is_anchored(r.n0_lap, 0.0),
         };
     }
@@ -187,7 +187,7 @@ pub(super) fn write_row(
     let mut len = 1;
     let mut ku = 0;
     let mut off = 0.0;
-    let (mut diag, mut dummies) = (0.0, 0.0);
+    let (mut diag, mut dummies, mut given) = (0.0, 0.0, 0.0);
     for k in nb.range(i) {
         let j = nb.j[k] as usize;
         let w = single(wl[k]);
@@ -207,7 +207,9 @@ pub(super) fn write_row(
             continue;
         }
         diag += w;
-        if code != DIRICHLET_COLUMN {
+        if code == DIRICHLET_COLUMN {
+            given += w * input.dirichlet_value[j];
+        } else {
             out.cols[len] = code;
             out.vals[len] = -w;
             if !out.uoffs.is_empty() && code as usize > row {
@@ -230,7 +232,7 @@ pub(super) fn write_row(
     out.vals[0] = diag;
     RowSums {
         diag,
-        rhs: scale * input.source[i] + dummies + input.compressibility * input.p_prev[i],
+        rhs: scale * input.source[i] + dummies + given + input.compressibility * input.p_prev[i],
         anchored: is_anchored(diag, off),
     }
 }

@@ -35,6 +35,7 @@ fn hydrostatic_field_satisfies_the_wall_rows() {
         let input = PpeInput {
             kind: &p.kind,
             dirichlet: &dirichlet,
+            dirichlet_value: &vec![0.0; dirichlet.len()],
             nb: &nb,
             pos: &p.pos,
             reference: &r,
@@ -128,6 +129,7 @@ fn dummies_above_the_surface_carry_zero_pressure() {
         let input = PpeInput {
             kind: &p.kind,
             dirichlet: &dirichlet,
+            dirichlet_value: &vec![0.0; dirichlet.len()],
             nb: &nb,
             pos: &p.pos,
             reference: &r,
@@ -252,6 +254,7 @@ fn systems_assembled_into_kept_arrays_equal_fresh_ones() {
             let input = PpeInput {
                 kind: &p.kind,
                 dirichlet: &dirichlet,
+                dirichlet_value: &vec![0.0; dirichlet.len()],
                 nb: &nb,
                 pos: &p.pos,
                 reference: &r,
@@ -316,4 +319,49 @@ fn systems_assembled_into_kept_arrays_equal_fresh_ones() {
             assert!(kept.anchored.iter().any(|&a| a) && kept.anchored.iter().any(|&a| !a));
         }
     }
+}
+
+/// A Dirichlet particle's given pressure: its own row reads P = value, and a free neighbour's
+/// row moves W_ij·value to the right-hand side.
+#[test]
+fn a_dirichlet_pressure_enters_its_neighbours_right_hand_side() {
+    use crate::math::Vector;
+    use crate::particles::{NO_BODY, Particles};
+    let l0 = 0.01;
+    let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+    let mut p = Particles::default();
+    p.push(Vector::new(0.0, 0.0), Kind::Fluid, NO_BODY);
+    p.push(Vector::new(0.0, l0), Kind::Fluid, NO_BODY);
+    let nb = crate::neighbors::build(&p, &r).unwrap();
+    let dirichlet = [false, true];
+    let mut sys = PressureSystem::default();
+    let input = PpeInput {
+        kind: &p.kind,
+        dirichlet: &dirichlet,
+        dirichlet_value: &[0.0, 49.0],
+        nb: &nb,
+        pos: &p.pos,
+        reference: &r,
+        source: &[0.0; 2],
+        head: Vector::new(0.0, -9800.0),
+        p_prev: &[0.0; 2],
+        entering: &entering(&nb, &p.kind),
+        compressibility: 0.0,
+    };
+    assemble(&input, &mut sys);
+    let w = single(crate::kernel::weight(l0, r.re_lap));
+    let row = |u: usize| {
+        let (cols, vals) = sys.matrix.row(u);
+        (cols.to_vec(), vals.to_vec(), sys.rhs[u])
+    };
+    let free = sys.unknown_of[0] as usize;
+    let given = sys.unknown_of[1] as usize;
+    let (cols, vals, rhs) = row(free);
+    assert_eq!(cols, vec![free as u32]);
+    assert!(
+        (vals[0] - w).abs() < 1e-12 && (rhs - w * 49.0).abs() < 1e-9,
+        "{vals:?} {rhs}"
+    );
+    let (_, vals, rhs) = row(given);
+    assert!((rhs / vals[0] - 49.0).abs() < 1e-12, "{rhs}");
 }

@@ -11,7 +11,9 @@ mod presets;
 pub mod schema;
 
 pub use load::Overrides;
-pub use options::{Auto, Dof, GradientForm, MotionKind, Shape, Side, Solver, Start, TimeStep};
+pub use options::{
+    Auto, Dof, GradientForm, MotionKind, Shape, Side, Solver, Start, SurfacePressure, TimeStep,
+};
 pub use presets::{DEFAULT_PRESET, PRESETS, Preset};
 pub use schema::{
     Block, BodySpec, Case, CollisionSpec, NeighborSpec, OutputSpec, ParticleSpec, Physics,

@@ -16,6 +16,19 @@ pub enum Shape {
     Circle,
 }
 
+/// `surface.pressure`: the pressure of a free-surface particle, the Dirichlet condition of the
+/// PPE.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SurfacePressure {
+    /// `"zero"`: P = 0 at the particle, the paper's.
+    #[default]
+    Zero,
+    /// `"half-spacing"`: the hydrostatic pressure half a spacing inside the surface,
+    /// P = ρ max(0, −g·n̂) l0/2 with n̂ the surface's outward normal (`surface`).
+    HalfSpacing,
+}
+
 /// `body.start`: where and how fast the body starts.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

@@ -1,6 +1,8 @@
 //! The case schema: every section of a case file as a struct, with its defaults.
 
-use super::options::{Dof, GradientForm, MotionKind, Shape, Side, Solver, Start, TimeStep};
+use super::options::{
+    Dof, GradientForm, MotionKind, Shape, Side, Solver, Start, SurfacePressure, TimeStep,
+};
 use crate::math::Real;
 use serde::{Deserialize, Serialize};
 
@@ -388,6 +390,9 @@ pub struct SurfaceSpec {
     /// `contact_distance`: fluid with a body's wall particle closer than this (in l0) is never a
     /// surface particle; default 0 (off), 1.5 recommended for impact forces (see `surface`).
     pub contact_distance: Real,
+    /// `pressure`: "zero" (default, the paper's P = 0) or "half-spacing" (the hydrostatic
+    /// pressure half a spacing inside the surface, see `surface`).
+    pub pressure: SurfacePressure,
 }
 
 impl Default for SurfaceSpec {
@@ -396,6 +401,7 @@ impl Default for SurfaceSpec {
             alpha: 0.9,
             density_threshold: 0.8,
             contact_distance: 0.0,
+            pressure: SurfacePressure::Zero,
         }
     }
 }
