@@ -25,7 +25,8 @@
 //!    are set to zero before the gradient. The paper does not say what it does; without a
 //!    cavitation model, a free-surface particle flow cannot sustain tension, and the tensile
 //!    pairwise forces of eq. (3) at negative pressure make particles cluster. Turning it off keeps
-//!    the raw solution.
+//!    the raw solution. Extrapolated tank wall particles keep theirs: above the water it is the
+//!    continuation of the fluid's pressure, not a tension ([`crate::pressure`]).
 //! 7. **Correction.** u' = −(Δt/ρ) ⟨∇P^{n+1}⟩ at r*, by eq. (3) in the form that
 //!    `pressure.gradient` chooses (the local minimum subtracted by default, or the corrected
 //!    gradient of [`operators::corrected_gradient_at`]); u^{n+1} = u* + u',
@@ -36,14 +37,14 @@
 //!    than d_c.
 
 use crate::collision::Collision;
-use crate::io::case::{Case, Solver};
+use crate::io::case::{Case, Solver, WallPressure};
 use crate::kernel::Reference;
 use crate::linalg::krylov::{BiCgStab, Cg, PrecondKind, PressureSolver, SolveStats};
 use crate::math::{Real, Vector};
 use crate::neighbors::{self, Neighbors};
 use crate::operators;
 use crate::parallel;
-use crate::particles::{Kind, Particles};
+use crate::particles::{Kind, NO_BODY, Particles};
 use crate::pressure::{self, NOT_UNKNOWN};
 use crate::shifting;
 use crate::surface::SurfaceDetector;
@@ -137,6 +138,8 @@ pub struct Stepper {
     tol: Real,
     max_iter: usize,
     clamp: bool,
+    /// How the tank's wall layer takes its pressure.
+    wall_pressure: WallPressure,
     gradient: GradientForm,
     collision: Collision,
     /// The collision model's per-particle corrections, kept from step to step.
@@ -239,6 +242,7 @@ impl Stepper {
             tol: case.pressure.tolerance,
             max_iter: case.pressure.max_iterations,
             clamp: case.pressure.clamp_negative,
+            wall_pressure: case.tank.wall_pressure,
             gradient: case.pressure.gradient,
             collision: Collision {
                 distance: case.collision.distance * l0,
@@ -409,11 +413,12 @@ impl Stepper {
         let (f, div) = (&self.asymmetry, &self.divergence);
         p.surface = self.detector.detect(r, p, nb, f);
         let kind = &p.kind;
+        let extrapolated = self.extrapolated(p);
         let dirichlet: Vec<bool> = (0..p.len())
             .into_par_iter()
             .with_min_len(1024)
             .map(|i| {
-                p.surface[i]
+                (p.surface[i] && !extrapolated[i])
                     || (kind[i] == Kind::Wall
                         && !nb.j[nb.range(i)]
                             .iter()
@@ -430,6 +435,17 @@ impl Stepper {
             .collect();
         clock.lap(&mut self.timings.rest);
         (dirichlet, source)
+    }
+
+    /// Per particle: a tank wall particle whose pressure is extrapolated from the fluid
+    /// (`tank.wall_pressure = "extrapolated"`; see [`crate::pressure`]).
+    fn extrapolated(&self, p: &Particles) -> Vec<bool> {
+        let on = self.wall_pressure == WallPressure::Extrapolated;
+        (0..p.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|i| on && p.kind[i] == Kind::Wall && p.body[i] == NO_BODY)
+            .collect()
     }
 
     /// The pressure of each particle if it is a Dirichlet one
@@ -464,8 +480,10 @@ impl Stepper {
     ) -> Result<SolveStats, String> {
         let r = self.reference;
         let dirichlet_value = self.surface_pressure(p);
+        let extrapolated = self.extrapolated(p);
         let ppe = pressure::PpeInput {
             kind: &p.kind,
+            extrapolated: &extrapolated,
             dirichlet,
             dirichlet_value: &dirichlet_value,
             nb: &self.nb,
@@ -521,7 +539,11 @@ impl Stepper {
             } else {
                 x[u as usize]
             };
-            *pi = if clamp { v.max(0.0) } else { v };
+            *pi = if clamp && !extrapolated[i] {
+                v.max(0.0)
+            } else {
+                v
+            };
         });
         if x.iter().any(|v| !v.is_finite()) {
             return Err("the pressure solve produced a non-finite pressure".into());

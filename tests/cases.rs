@@ -57,7 +57,8 @@ fn run_kinetic_energy(sim: &mut Simulation, steps: usize, dt: f64) -> f64 {
 }
 
 /// Still water 1 m deep at l0 = 0.02 m (50 particles deep), dt = 0.001 s (the paper's
-/// g·dt²/l0), the preset's 2 s, with the preset's corrected gradient and shifting.
+/// g·dt²/l0), the preset's 2 s, with the preset's scheme: the corrected gradient, shifting, the
+/// head of half a spacing at the surface and extrapolated wall pressures.
 #[test]
 fn still_water_stays_hydrostatic() {
     let o = Overrides {
@@ -75,12 +76,14 @@ fn still_water_stays_hydrostatic() {
         .iter()
         .position(|c| c == "kinetic_energy")
         .unwrap();
+    let speed = sim.columns().iter().position(|c| c == "max_speed").unwrap();
     let mut bottom = Vec::new();
-    let mut ke_max: f64 = 0.0;
+    let (mut ke_max, mut speed_max): (f64, f64) = (0.0, 0.0);
     for k in 0..steps {
         sim.step().unwrap();
         if k >= 100 {
             ke_max = ke_max.max(sim.row()[ke]);
+            speed_max = speed_max.max(sim.row()[speed]);
         }
         if k >= steps - 100 {
             bottom.push(floor_pressure(&sim));
@@ -113,14 +116,16 @@ fn still_water_stays_hydrostatic() {
         }
     }
     let rms = (s2 / n as f64).sqrt() / (rho * g * h);
-    // The same water with eq. (3)'s local-minimum form and no shifting, the wedge presets'
-    // gradient: its shear mode.
+    // The same water with the wedge presets' scheme: eq. (3)'s local-minimum form, no shifting,
+    // P = 0 at the surface and solved wall pressures. Its shear mode.
     let mut old = preset("hydrostatic", o);
     old.pressure.gradient = mps::io::case::GradientForm::LocalMinimum;
     old.shifting.coefficient = 0.0;
+    old.surface.pressure = mps::io::case::SurfacePressure::Zero;
+    old.tank.wall_pressure = mps::io::case::WallPressure::Solved;
     let ke_old = run_kinetic_energy(&mut Simulation::new(old), steps, 0.001);
     println!(
-        "still water at 2 s: bottom pressure {:.0} Pa vs {:.0} ({:.2}%), RMS error {:.2}% of rho g H, max surface |dy| {:.4} m ({:.2} l0), escaped {}; largest kinetic energy after 0.1 s {:.3} J/m (local-minimum gradient, no shifting: {:.3} J/m)",
+        "still water at 2 s: bottom pressure {:.0} Pa vs {:.0} ({:.2}%), RMS error {:.2}% of rho g H, max surface |dy| {:.4} m ({:.2} l0), escaped {}; largest kinetic energy after 0.1 s {:.3} J/m (the wedge presets' scheme: {:.3} J/m), largest fluid speed after 0.1 s {:.4} m/s",
         p_bottom,
         exact_bottom,
         100.0 * e_bottom,
@@ -129,7 +134,8 @@ fn still_water_stays_hydrostatic() {
         dy_max / l0,
         escaped,
         ke_max,
-        ke_old
+        ke_old,
+        speed_max
     );
     assert!(e_bottom < 0.01, "bottom pressure error {e_bottom}");
     assert!(rms < 0.01, "RMS pressure error {rms}");
@@ -149,6 +155,9 @@ fn still_water_stays_hydrostatic() {
         ke_max < 0.1 * ke_old,
         "kinetic energy {ke_max} vs {ke_old} J/m"
     );
+    // No particle runs off: the corners where the surface meets the walls stay quiet. With
+    // solved wall pressures instead of extrapolated ones they reach 0.3 m/s (docs/validation.md).
+    assert!(speed_max < 0.1, "largest fluid speed {speed_max} m/s");
 }
 
 /// Linear interpolation of a time series at `t`.

@@ -34,6 +34,24 @@
 //! density error, P/(ρc²), to stay small. Every row becomes strictly diagonally dominant, so
 //! no group of unknowns needs tying to P = 0.
 //!
+//! **Extrapolated tank walls (`tank.wall_pressure = "extrapolated"`, not in the paper).** A
+//! wall particle's row of eq. (9) treats the wall layer as fluid. Where the surface meets a
+//! side wall that fails: the wall particles level with the top row and above it have full
+//! support from the wall and dummy particles above them, their rows read the missing fluid as
+//! a density deficit, and they settle tens of pascals off the fluid beside them (measured on
+//! still water at l0 = 0.01 m: 25 Pa against 49 at 0.1 s, 85 against 49 at 2 s), which stirs the
+//! corner. With this option a tank wall particle w takes the fluid's pressure continued by the
+//! hydrostatic balance of a wall at rest (the wall boundary of Adami et al. 2012), in the row
+//!
+//! Σ_f W_wf (P_w − P_f) = Σ_f W_wf ρ g·(r_w − r_f)
+//!
+//! over its fluid neighbours f only (no source, no dummies, no other walls). Its entries are
+//! the fluid rows' own −W_wf, so the matrix stays symmetric; a pair of wall particles of which
+//! one is extrapolated is not coupled, and keeps its place in the rows with the value zero so
+//! that the row lengths do not change. Above the water the continuation is negative, and it is
+//! kept so (not clamped, `step`): the corrected gradient of the fluid beside it then sees a
+//! linear field. Bodies keep their rows of eq. (9): a moving wall would need its acceleration.
+//!
 //! Dirichlet particles are the free-surface particles and the wall particles without a fluid
 //! neighbour, with a given pressure (zero, or the surface's of `surface::surface_pressure_at`).
 //! They keep a row of their own, the identity row n⁰·P_i = n⁰·P_given, and have no column
@@ -143,6 +161,9 @@ impl Default for PressureSystem {
 pub struct PpeInput<'a> {
     /// The particle kinds.
     pub kind: &'a [Kind],
+    /// Per particle: a wall particle whose row is the extrapolation of the fluid's pressure
+    /// (`tank.wall_pressure = "extrapolated"`, see the module notes) rather than eq. (9).
+    pub extrapolated: &'a [bool],
     /// Per particle: a Dirichlet particle, whose pressure is given.
     pub dirichlet: &'a [bool],
     /// Per particle: the pressure of a Dirichlet particle (read only where `dirichlet` holds).

@@ -184,15 +184,26 @@ pub(super) fn write_row(
         };
     }
     let (nb, wl) = (input.nb, input.nb.wl());
+    let extrapolated = input.extrapolated[i];
     let mut len = 1;
     let mut ku = 0;
     let mut off = 0.0;
     let (mut diag, mut dummies, mut given) = (0.0, 0.0, 0.0);
     for k in nb.range(i) {
         let j = nb.j[k] as usize;
-        let w = single(wl[k]);
         let code = column[j];
+        // A pair of wall particles of which one is extrapolated is not coupled: its entry stays
+        // in the row, with the value zero, so that the row lengths and the symmetry hold.
+        let wk = single(wl[k]);
+        let w = if is_wall_pair(input, i, j) { 0.0 } else { wk };
+        if extrapolated && code != DUMMY_COLUMN && w != 0.0 {
+            // P_i − P_j = ρ g·(r_i − r_j) over the fluid neighbours.
+            dummies -= w * input.head.dot(nb.d(input.pos, i, k));
+        }
         if code == DUMMY_COLUMN {
+            if extrapolated {
+                continue;
+            }
             if w != 0.0 {
                 let h = input.head.dot(nb.d(input.pos, i, k));
                 if input.p_prev[i] + h >= 0.0 {
@@ -203,7 +214,7 @@ pub(super) fn write_row(
             }
             continue;
         }
-        if w == 0.0 {
+        if wk == 0.0 {
             continue;
         }
         diag += w;
@@ -227,6 +238,17 @@ pub(super) fn write_row(
     }
     debug_assert_eq!(len, out.cols.len(), "row length");
     debug_assert_eq!(ku, out.uoffs.len(), "upper row length");
+    if extrapolated {
+        // No fluid neighbour within the Laplacian's reach: P_i = 0.
+        let diag = if diag == 0.0 { r.n0_lap } else { diag };
+        out.cols[0] = row as u32;
+        out.vals[0] = diag;
+        return RowSums {
+            diag,
+            rhs: dummies + given,
+            anchored: is_anchored(diag, off),
+        };
+    }
     diag += input.compressibility;
     out.cols[0] = row as u32;
     out.vals[0] = diag;
@@ -235,6 +257,15 @@ pub(super) fn write_row(
         rhs: scale * input.source[i] + dummies + given + input.compressibility * input.p_prev[i],
         anchored: is_anchored(diag, off),
     }
+}
+
+/// Whether `i` and `j` are both wall particles and one of them is extrapolated: such a pair is
+/// not coupled in the PPE.
+#[inline]
+fn is_wall_pair(input: &PpeInput, i: usize, j: usize) -> bool {
+    (input.extrapolated[i] || input.extrapolated[j])
+        && input.kind[i] == Kind::Wall
+        && input.kind[j] == Kind::Wall
 }
 
 /// The matrix, upper-triangle and right-hand-side arrays the rows are written into.

@@ -34,6 +34,7 @@ fn hydrostatic_field_satisfies_the_wall_rows() {
         let mut sys = PressureSystem::default();
         let input = PpeInput {
             kind: &p.kind,
+            extrapolated: &vec![false; p.len()],
             dirichlet: &dirichlet,
             dirichlet_value: &vec![0.0; dirichlet.len()],
             nb: &nb,
@@ -128,6 +129,7 @@ fn dummies_above_the_surface_carry_zero_pressure() {
         let mut sys = PressureSystem::default();
         let input = PpeInput {
             kind: &p.kind,
+            extrapolated: &vec![false; p.len()],
             dirichlet: &dirichlet,
             dirichlet_value: &vec![0.0; dirichlet.len()],
             nb: &nb,
@@ -253,6 +255,7 @@ fn systems_assembled_into_kept_arrays_equal_fresh_ones() {
             let p_prev: Vec<Real> = p.pos.iter().map(|q| 9800.0 * (h - 0.03 - q.y)).collect();
             let input = PpeInput {
                 kind: &p.kind,
+                extrapolated: &vec![false; p.len()],
                 dirichlet: &dirichlet,
                 dirichlet_value: &vec![0.0; dirichlet.len()],
                 nb: &nb,
@@ -337,6 +340,7 @@ fn a_dirichlet_pressure_enters_its_neighbours_right_hand_side() {
     let mut sys = PressureSystem::default();
     let input = PpeInput {
         kind: &p.kind,
+        extrapolated: &vec![false; p.len()],
         dirichlet: &dirichlet,
         dirichlet_value: &[0.0, 49.0],
         nb: &nb,
@@ -364,4 +368,94 @@ fn a_dirichlet_pressure_enters_its_neighbours_right_hand_side() {
     );
     let (_, vals, rhs) = row(given);
     assert!((rhs / vals[0] - 49.0).abs() < 1e-12, "{rhs}");
+}
+
+/// Extrapolated tank walls (`tank.wall_pressure = "extrapolated"`): the hydrostatic field
+/// P = ρ g (H − y), continued to the walls above the water as negative values, satisfies the
+/// walls' rows and the fluid's beside them exactly, with the surface row held at its value; a wall row couples only fluid neighbours, and the matrix stays symmetric.
+#[test]
+fn extrapolated_walls_continue_the_hydrostatic_field() {
+    use crate::boundary;
+    use crate::math::Vector;
+    use crate::particles::Particles;
+    let (l0, rho, g, h) = (0.01, 1000.0, 9.8, 0.2);
+    let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+    let mut p = Particles::default();
+    boundary::add_block(&mut p, l0, [0.0, 0.3], [0.0, h], |_| false);
+    boundary::add_tank(&mut p, l0, r.re, 0.3, 0.3);
+    let nb = crate::neighbors::build(&p, &r).unwrap();
+    let wall = |i: usize| p.kind[i] == Kind::Wall;
+    let extrapolated: Vec<bool> = (0..p.len()).map(wall).collect();
+    let has_fluid = |i: usize| {
+        nb.j[nb.range(i)]
+            .iter()
+            .any(|&j| p.kind[j as usize] == Kind::Fluid)
+    };
+    // The top fluid row, and the walls out of the fluid's reach, are given.
+    let top = |i: usize| p.kind[i] == Kind::Fluid && p.pos[i].y > h - l0;
+    let dirichlet: Vec<bool> = (0..p.len())
+        .map(|i| top(i) || (wall(i) && !has_fluid(i)))
+        .collect();
+    let exact: Vec<Real> = (0..p.len())
+        .map(|i| {
+            if wall(i) && !has_fluid(i) {
+                0.0
+            } else {
+                rho * g * (h - p.pos[i].y)
+            }
+        })
+        .collect();
+    assert!((0..p.len()).any(|i| wall(i) && has_fluid(i) && exact[i] < 0.0));
+    let mut sys = PressureSystem::default();
+    let input = PpeInput {
+        kind: &p.kind,
+        extrapolated: &extrapolated,
+        dirichlet: &dirichlet,
+        dirichlet_value: &exact,
+        nb: &nb,
+        pos: &p.pos,
+        reference: &r,
+        source: &vec![0.0; p.len()],
+        head: Vector::new(0.0, -rho * g),
+        p_prev: &exact,
+        entering: &entering(&nb, &p.kind),
+        compressibility: 0.0,
+    };
+    assemble(&input, &mut sys);
+    let x: Vec<Real> = sys.particle_of.iter().map(|&i| exact[i as usize]).collect();
+    // Every row but the fluid's below the surface row, whose support is cut off above (their
+    // source, not the walls, balances that).
+    let worst = (0..sys.particle_of.len())
+        .filter(|&u| {
+            let i = sys.particle_of[u] as usize;
+            p.kind[i] != Kind::Fluid || dirichlet[i] || p.pos[i].y < h - 2.5 * l0
+        })
+        .map(|u| (sys.matrix.row_dot(u, &x) - sys.rhs[u]).abs() / r.n0_lap)
+        .fold(0.0, Real::max);
+    assert!(worst < 1e-9 * rho * g * h, "row residual {worst} Pa");
+    let t = sys.matrix.transpose();
+    for u in 0..sys.particle_of.len() {
+        let i = sys.particle_of[u] as usize;
+        let (cols, vals) = sys.matrix.row(u);
+        let (tcols, tvals) = t.row(u);
+        let entries = |c: &[u32], v: &[f64]| {
+            let mut e: Vec<(u32, f64)> = c.iter().copied().zip(v.iter().copied()).collect();
+            e.sort_by_key(|a| a.0);
+            e
+        };
+        assert_eq!(
+            entries(cols, vals),
+            entries(tcols, tvals),
+            "row {u} is not symmetric"
+        );
+        if wall(i) && !dirichlet[i] {
+            for (&c, &v) in cols.iter().zip(vals) {
+                let j = sys.particle_of[c as usize] as usize;
+                assert!(
+                    j == i || p.kind[j] == Kind::Fluid || v == 0.0,
+                    "wall {i} couples {j}"
+                );
+            }
+        }
+    }
 }

@@ -2,7 +2,7 @@
 //! refusal one line naming the key. The checks run in the order of the sections in the file,
 //! and the first refusal is the one reported.
 
-use super::options::{Dof, MotionKind, Shape, Start, TimeStep};
+use super::options::{Dof, GradientForm, MotionKind, Shape, Start, TimeStep, WallPressure};
 use super::schema::{BodySpec, Case};
 use crate::body::Section;
 use crate::math::Real;
@@ -120,13 +120,24 @@ impl Case {
         Ok(())
     }
 
-    /// `[tank]`: positive sizes of at least 4 l0.
+    /// `[tank]`: positive sizes of at least 4 l0; extrapolated wall pressures only with the
+    /// corrected gradient.
     fn check_tank(&self) -> Result<(), String> {
         positive("tank.width", self.tank.width)?;
         positive("tank.height", self.tank.height)?;
         let l0 = self.particles.l0;
         if self.tank.width < 4.0 * l0 || self.tank.height < 4.0 * l0 {
             return Err("tank.width and tank.height must be at least 4 l0".into());
+        }
+        // Above the water an extrapolated wall particle holds the negative continuation of the
+        // fluid's pressure, which the local-minimum gradient would take as its minimum.
+        if self.tank.wall_pressure == WallPressure::Extrapolated
+            && self.pressure.gradient != GradientForm::Corrected
+        {
+            return Err(
+                "tank.wall_pressure = \"extrapolated\" needs pressure.gradient = \"corrected\""
+                    .into(),
+            );
         }
         Ok(())
     }
@@ -579,5 +590,16 @@ mod tests {
             e.starts_with("time.hold_still_water needs a free body"),
             "{e}"
         );
+    }
+
+    /// Extrapolated wall pressures are refused with the local-minimum gradient, by name.
+    #[test]
+    fn extrapolated_walls_need_the_corrected_gradient() {
+        let mut c = Case::load("hydrostatic").unwrap();
+        assert_eq!(c.tank.wall_pressure, WallPressure::Extrapolated);
+        assert_eq!(c.check(), Ok(()));
+        c.pressure.gradient = GradientForm::LocalMinimum;
+        let e = c.check().unwrap_err();
+        assert!(e.starts_with("tank.wall_pressure"), "{e}");
     }
 }

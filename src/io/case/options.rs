@@ -29,6 +29,18 @@ pub enum SurfacePressure {
     HalfSpacing,
 }
 
+/// `tank.wall_pressure`: how the tank's wall layer takes its pressure.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallPressure {
+    /// `"solved"`: a row of eq. (9) like a fluid particle's, as in the paper.
+    #[default]
+    Solved,
+    /// `"extrapolated"`: the fluid's pressure continued to the wall by the hydrostatic
+    /// momentum balance, a row of its own in the PPE (`pressure`).
+    Extrapolated,
+}
+
 /// `body.start`: where and how fast the body starts.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

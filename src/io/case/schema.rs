@@ -2,6 +2,7 @@
 
 use super::options::{
     Dof, GradientForm, MotionKind, Shape, Side, Solver, Start, SurfacePressure, TimeStep,
+    WallPressure,
 };
 use crate::math::Real;
 use serde::{Deserialize, Serialize};
@@ -327,6 +328,9 @@ pub struct Tank {
     pub width: Real,
     /// `height`: height of the side walls above the floor (m).
     pub height: Real,
+    /// `wall_pressure`: how the wall layer takes its pressure (default `"solved"`).
+    #[serde(default)]
+    pub wall_pressure: WallPressure,
 }
 
 /// `[[fluid]]`: a rectangle of fluid, filled with particles at (i + ½) l0, (j + ½) l0.
