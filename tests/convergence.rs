@@ -215,6 +215,50 @@ fn body_quantities_come_from_the_series() {
     assert!(convergence::measure(&case, &series, None)[5].is_nan());
 }
 
+/// A body at constant velocity adds its force coefficient F/(ρV³t), the mean over 5–25 ms
+/// after entry: exact for a force growing as C ρ V³ t, blind to the steps outside the window.
+#[test]
+fn constant_velocity_adds_the_force_coefficient() {
+    let case = Case::load("wedge-constant-velocity").unwrap();
+    let names: Vec<String> = convergence::quantities(&case)
+        .into_iter()
+        .map(|q| q.name)
+        .collect();
+    assert_eq!(names.last().unwrap(), "force_coefficient_5_25ms");
+    let (rho, v) = (case.physics.density, 3.13);
+    let te = 0.01;
+    let mut csv = "t,force_y,body_vy,p_S1,p_S2,p_R1,p_R2\n".to_string();
+    for k in 1..=400 {
+        let t = k as f64 * 1e-4;
+        let s = t - te;
+        // 16.7 ρV³s inside the window, a spike of a million times that outside it.
+        let f = if (0.005..=0.025).contains(&s) {
+            16.7 * rho * v * v * v * s
+        } else {
+            1e6 * rho * v * v * v
+        };
+        csv += &format!("{t},{f},{},0,0,0,0\n", -v);
+    }
+    let series = plot::Table::parse(&csv).unwrap();
+    let c = *convergence::measure(&case, &series, Some(te))
+        .last()
+        .unwrap();
+    assert!((c - 16.7).abs() < 1e-9, "force coefficient {c}");
+    assert!(
+        convergence::measure(&case, &series, None)
+            .last()
+            .unwrap()
+            .is_nan()
+    );
+    // A free body has no such quantity.
+    let free = Case::load("wedge-tilt0").unwrap();
+    assert!(
+        !convergence::quantities(&free)
+            .iter()
+            .any(|q| q.name.starts_with("force_coefficient"))
+    );
+}
+
 #[test]
 fn convergence_command_refuses_bad_lists_and_reports_failed_runs() {
     let mps = env!("CARGO_BIN_EXE_mps");

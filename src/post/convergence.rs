@@ -8,8 +8,11 @@
 //! The quantities: with a body, the peak vertical force (largest `force_y`), each sensor's peak
 //! pressure and the body's downward velocity [`VELOCITY_DELAY`] after entry (interpolated in
 //! `series.csv`; NaN when the run ended before then or the body never entered); without one,
-//! the largest `max_speed` and the final `kinetic_energy`. Pressure probes add their peaks in
-//! both cases. A run that fails gives NaN for every quantity.
+//! the largest `max_speed` and the final `kinetic_energy`. A body prescribed at a constant
+//! velocity V adds its force coefficient F/(ρV³t), t the time after entry, averaged over the
+//! steps of [`COEFFICIENT_WINDOW`] after entry: a mean over many steps, it converges where a
+//! single step's peak does not, and it is what the theories of `post::theory` predict. Pressure
+//! probes add their peaks in both cases. A run that fails gives NaN for every quantity.
 //!
 //! The observed order comes from the three finest resolutions h1 < h2 < h3 with values f1, f2,
 //! f3: p = ln(|f3 − f2| / |f2 − f1|) / ln(r), with the refinement ratio r = h2 / h1 taken as
@@ -24,6 +27,39 @@ use std::path::{Path, PathBuf};
 
 /// Time after entry at which the body's downward velocity is taken (s).
 pub const VELOCITY_DELAY: f64 = 0.020;
+
+/// The window after entry (s) over which the force coefficient of a body at constant velocity
+/// is averaged: from 5 ms, once the flow about the keel is established, to 25 ms, before the
+/// spray roots of the presets' 30° wedge reach its chines.
+pub const COEFFICIENT_WINDOW: [f64; 2] = [0.005, 0.025];
+
+/// The constant speed of a body prescribed at a constant velocity, if it is one.
+fn constant_speed(b: &crate::io::case::BodySpec) -> Option<f64> {
+    match (b.motion, b.velocity) {
+        (crate::io::case::MotionKind::Prescribed, Some([vx, vy])) if vx.hypot(vy) > 0.0 => {
+            Some(vx.hypot(vy))
+        }
+        _ => None,
+    }
+}
+
+/// The mean of F/(ρV³t) over the steps whose time after entry lies in [`COEFFICIENT_WINDOW`]
+/// (NaN when there is none).
+pub fn force_coefficient(t: &[f64], force: &[f64], t_entry: f64, rho: f64, v: f64) -> f64 {
+    let [a, b] = COEFFICIENT_WINDOW;
+    let c: Vec<f64> = t
+        .iter()
+        .zip(force)
+        .map(|(&t, &f)| (t - t_entry, f))
+        .filter(|&(s, _)| s >= a && s <= b)
+        .map(|(s, f)| f / (rho * v.powi(3) * s))
+        .collect();
+    if c.is_empty() {
+        f64::NAN
+    } else {
+        c.iter().sum::<f64>() / c.len() as f64
+    }
+}
 
 /// Name of the study's table in the output directory.
 pub const CSV_NAME: &str = "convergence.csv";
@@ -354,6 +390,13 @@ pub fn quantities(case: &Case) -> Vec<Quantity> {
             format!("v_down_{}ms", (VELOCITY_DELAY * 1e3).round()),
             "m/s",
         ));
+        if constant_speed(b).is_some() {
+            let [a, b] = COEFFICIENT_WINDOW;
+            out.push(q(
+                format!("force_coefficient_{:.0}_{:.0}ms", a * 1e3, b * 1e3),
+                "1",
+            ));
+        }
     } else {
         out.push(q("max_speed_max".into(), "m/s"));
         out.push(q("kinetic_energy_final".into(), "J/m"));
@@ -384,6 +427,16 @@ pub fn measure(case: &Case, series: &Table, t_entry: Option<f64>) -> Vec<f64> {
             _ => f64::NAN,
         };
         out.push(v);
+        if let Some(speed) = constant_speed(b) {
+            out.push(
+                match (t_entry, series.column("t"), series.column("force_y")) {
+                    (Some(te), Some(t), Some(f)) => {
+                        force_coefficient(t, f, te, case.physics.density, speed)
+                    }
+                    _ => f64::NAN,
+                },
+            );
+        }
     } else {
         out.push(column_max(series, "max_speed"));
         out.push(
