@@ -418,7 +418,7 @@ impl Stepper {
             .into_par_iter()
             .with_min_len(1024)
             .map(|i| {
-                (p.surface[i] && !extrapolated[i])
+                (p.surface[i] && !extrapolated.get(i).is_some_and(|&e| e))
                     || (kind[i] == Kind::Wall
                         && !nb.j[nb.range(i)]
                             .iter()
@@ -438,24 +438,31 @@ impl Stepper {
     }
 
     /// Per particle: a tank wall particle whose pressure is extrapolated from the fluid
-    /// (`tank.wall_pressure = "extrapolated"`; see [`crate::pressure`]).
+    /// (`tank.wall_pressure = "extrapolated"`; see [`crate::pressure`]); empty when the tank's
+    /// walls are solved.
     fn extrapolated(&self, p: &Particles) -> Vec<bool> {
-        let on = self.wall_pressure == WallPressure::Extrapolated;
+        if self.wall_pressure != WallPressure::Extrapolated {
+            return Vec::new();
+        }
         (0..p.len())
             .into_par_iter()
             .with_min_len(1024)
-            .map(|i| on && p.kind[i] == Kind::Wall && p.body[i] == NO_BODY)
+            .map(|i| p.kind[i] == Kind::Wall && p.body[i] == NO_BODY)
             .collect()
     }
 
     /// The pressure of each particle if it is a Dirichlet one
-    /// ([`crate::surface::surface_pressure_at`]).
+    /// ([`crate::surface::surface_pressure_at`]); empty when all are zero (`surface.pressure =
+    /// "zero"`), which spares the case a vector per step.
     fn surface_pressure(&self, p: &Particles) -> Vec<Real> {
         let (mode, l0, head) = (
             self.detector.pressure,
             self.reference.l0,
             self.rho * self.gravity,
         );
+        if mode == crate::io::case::SurfacePressure::Zero {
+            return Vec::new();
+        }
         let f = &self.asymmetry;
         (0..p.len())
             .into_par_iter()
@@ -480,6 +487,7 @@ impl Stepper {
     ) -> Result<SolveStats, String> {
         let r = self.reference;
         let dirichlet_value = self.surface_pressure(p);
+        let given = |i: usize| dirichlet_value.get(i).copied().unwrap_or(0.0);
         let extrapolated = self.extrapolated(p);
         let ppe = pressure::PpeInput {
             kind: &p.kind,
@@ -505,7 +513,7 @@ impl Stepper {
             .with_min_len(1024)
             .map(|&i| {
                 if dirichlet[i as usize] {
-                    dirichlet_value[i as usize]
+                    given(i as usize)
                 } else {
                     p.p[i as usize]
                 }
@@ -533,13 +541,13 @@ impl Stepper {
         p.p.par_iter_mut().enumerate().for_each(|(i, pi)| {
             let u = sys.unknown_of[i];
             let v = if dirichlet[i] {
-                dirichlet_value[i]
+                given(i)
             } else if u == NOT_UNKNOWN {
                 0.0
             } else {
                 x[u as usize]
             };
-            *pi = if clamp && !extrapolated[i] {
+            *pi = if clamp && !extrapolated.get(i).is_some_and(|&e| e) {
                 v.max(0.0)
             } else {
                 v

@@ -162,11 +162,13 @@ pub struct PpeInput<'a> {
     /// The particle kinds.
     pub kind: &'a [Kind],
     /// Per particle: a wall particle whose row is the extrapolation of the fluid's pressure
-    /// (`tank.wall_pressure = "extrapolated"`, see the module notes) rather than eq. (9).
+    /// (`tank.wall_pressure = "extrapolated"`, see the module notes) rather than eq. (9); empty
+    /// when there is none.
     pub extrapolated: &'a [bool],
     /// Per particle: a Dirichlet particle, whose pressure is given.
     pub dirichlet: &'a [bool],
-    /// Per particle: the pressure of a Dirichlet particle (read only where `dirichlet` holds).
+    /// Per particle: the pressure of a Dirichlet particle (read only where `dirichlet` holds);
+    /// empty when every given pressure is zero.
     pub dirichlet_value: &'a [Real],
     /// The neighbour lists at r*.
     pub nb: &'a Neighbors,

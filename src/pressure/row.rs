@@ -153,7 +153,9 @@ pub(super) struct RowSums {
 }
 
 /// Row `row` of eq. (9), that of particle `i`, written into `out` (a Dirichlet row: the
-/// identity row n⁰_lap·P_i = 0).
+/// identity row n⁰_lap·P_i = P_given); an extrapolated wall particle's row is that of the
+/// module notes. The loop is compiled twice, with and without extrapolated walls, so that a
+/// case without them pays nothing for their tests.
 ///
 /// A free row is Σ_j W_ij (P_i − P_j) = −(n⁰λ/(2D)) · source_i over its neighbours in list
 /// order: a fluid or wall neighbour adds W_ij to the diagonal, and an unknown one also has the
@@ -171,6 +173,27 @@ pub(super) fn write_row(
     out: RowOut,
     too_far: &AtomicBool,
 ) -> RowSums {
+    match (
+        input.extrapolated.is_empty(),
+        input.dirichlet_value.is_empty(),
+    ) {
+        (true, true) => write_row_with::<false, false>(input, column, row, i, out, too_far),
+        (true, false) => write_row_with::<false, true>(input, column, row, i, out, too_far),
+        (false, true) => write_row_with::<true, false>(input, column, row, i, out, too_far),
+        (false, false) => write_row_with::<true, true>(input, column, row, i, out, too_far),
+    }
+}
+
+/// [`write_row`], `WALLS` telling whether any wall particle is extrapolated and `GIVEN` whether
+/// any given pressure is not zero.
+fn write_row_with<const WALLS: bool, const GIVEN: bool>(
+    input: &PpeInput,
+    column: &[u32],
+    row: usize,
+    i: usize,
+    out: RowOut,
+    too_far: &AtomicBool,
+) -> RowSums {
     let r = input.reference;
     // Eq. (9) multiplied by −n⁰λ/(2D), the inverse of the Laplacian's coefficient.
     let scale = -1.0 / r.lap_coef();
@@ -179,12 +202,16 @@ pub(super) fn write_row(
         out.vals[0] = r.n0_lap;
         return RowSums {
             diag: r.n0_lap,
-            rhs: r.n0_lap * input.dirichlet_value[i],
+            rhs: if GIVEN {
+                r.n0_lap * input.dirichlet_value[i]
+            } else {
+                0.0
+            },
             anchored: is_anchored(r.n0_lap, 0.0),
         };
     }
     let (nb, wl) = (input.nb, input.nb.wl());
-    let extrapolated = input.extrapolated[i];
+    let extrapolated = WALLS && input.extrapolated[i];
     let mut len = 1;
     let mut ku = 0;
     let mut off = 0.0;
@@ -195,7 +222,11 @@ pub(super) fn write_row(
         // A pair of wall particles of which one is extrapolated is not coupled: its entry stays
         // in the row, with the value zero, so that the row lengths and the symmetry hold.
         let wk = single(wl[k]);
-        let w = if is_wall_pair(input, i, j) { 0.0 } else { wk };
+        let w = if WALLS && is_wall_pair(input, i, j) {
+            0.0
+        } else {
+            wk
+        };
         if extrapolated && code != DUMMY_COLUMN && w != 0.0 {
             // P_i − P_j = ρ g·(r_i − r_j) over the fluid neighbours.
             dummies -= w * input.head.dot(nb.d(input.pos, i, k));
@@ -219,7 +250,9 @@ pub(super) fn write_row(
         }
         diag += w;
         if code == DIRICHLET_COLUMN {
-            given += w * input.dirichlet_value[j];
+            if GIVEN {
+                given += w * input.dirichlet_value[j];
+            }
         } else {
             out.cols[len] = code;
             out.vals[len] = -w;
