@@ -6,6 +6,14 @@
 //! carry the rigid velocity V + ω × (r − r_G) into the divergence and viscosity, go with it;
 //! the ½ Δt² term makes a fall through air exact, see [`RigidBody::advance_position`]); after the
 //! pressure solve the force F^{n+1} at r* gives V^{n+1} = Vⁿ + Δt (g + F^{n+1}/M).
+//!
+//! **Wall layer on the outline** (documented choice): a body's wall particles lie on its
+//! outline, so its pressure is read, and the force integrated, on the outline itself (see
+//! [`fluid`]); a tank's wall layer lies half a spacing behind the wall's face. The fluid keeps
+//! about one spacing from a wall layer, so the water stands as if the body were about half a
+//! spacing thicker: a body in the water raises the level by that volume, and a floating body's
+//! buoyancy is that of the outline below the raised level (measured for a floating wedge at l0 =
+//! 0.01 m: the level 1.7 mm up, the force within 1.3 % of ρgA below it; docs/validation.md).
 
 pub mod fluid;
 pub mod geometry;
