@@ -62,6 +62,35 @@ fn free_fall_reaches_the_ideal_entry_velocity() {
     assert!((te - te0).abs() < 0.05 * dt);
 }
 
+/// The wedge presets hold the water at rest until the wedge comes within reach: with the water
+/// stepped through the fall instead (`hold_still_water = false`), case 1 at l0 = 0.01 m slows to
+/// the same velocity 20 ms after entry, within 0.5 % (measured 0.13 %; 0.007 % at the preset's
+/// l0 = 0.005 m). In the water narrowed to 1 m × 0.5 m the stirring that the local-minimum
+/// gradient's shear mode starts at the side walls reaches the wedge: 0.60 % there.
+#[test]
+fn held_and_stepped_water_give_the_same_entry() {
+    let v20 = |hold: bool| {
+        let case = wedge("wedge-tilt0", 0.01, |c| {
+            c.time.hold_still_water = hold;
+        });
+        let (sim, rows) = run_after_entry(case, 0.02);
+        let (kt, kv) = (col(&sim, "t"), col(&sim, "body_vy"));
+        let t = sim.t_entry().unwrap() + 0.02;
+        let (a, b) = (&rows[rows.len() - 2], &rows[rows.len() - 1]);
+        let s = (t - a[kt]) / (b[kt] - a[kt]);
+        -(a[kv] + s * (b[kv] - a[kv]))
+    };
+    let (held, stepped) = (v20(true), v20(false));
+    println!(
+        "v 20 ms after entry: held {held:.5} m/s, stepped {stepped:.5} m/s ({:+.3}%)",
+        100.0 * (stepped - held) / held
+    );
+    assert!(
+        (stepped - held).abs() < 0.005 * held,
+        "held {held}, stepped {stepped}"
+    );
+}
+
 /// Without an air step (`time.dt_max_air` unset), the adaptive step ignores a body moving
 /// through air far from any fluid and follows it while it is near fluid: with a Courant target of 0.05 at l0 = 0.01 m a body faster than 1 m/s asks
 /// for less than dt_max. Falling from 0.2 m, it must not shorten the step while more than 2 r_e
