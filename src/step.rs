@@ -230,6 +230,7 @@ impl Stepper {
                 density_threshold: case.surface.density_threshold,
                 contact_distance: case.surface.contact_distance * l0,
                 pressure: case.surface.pressure,
+                compressed_density: case.surface.compressed_density.unwrap_or(Real::INFINITY),
             },
             nb: Neighbors::default(),
             system: pressure::PressureSystem::default(),

@@ -9,11 +9,25 @@
 //! by accident (neighbours on two opposite sides) while no pressure can be supported. Dummy
 //! particles are never surface particles.
 //!
-//! Post-filter (documented choice): a particle whose number density is at least n⁰ is never a
-//! surface particle, whatever its F. A compressed particle is inside the fluid; but when the
-//! fluid crowds on one side of it — a wall particle at the spray root of an entering wedge, where
-//! the fluid is squeezed against the body — F is large. Without this filter those wall particles
-//! got P = 0 exactly where the impact pressure peaks, and fluid piled up against them.
+//! Post-filter (documented choice): a wall particle whose number density is at least n⁰ is
+//! never a surface particle, whatever its F. A compressed particle is inside the fluid; but when
+//! the fluid crowds on one side of it — a wall particle at the spray root of an entering wedge,
+//! where the fluid is squeezed against the body — F is large. Without this filter those wall
+//! particles got P = 0 exactly where the impact pressure peaks, and fluid piled up against them.
+//!
+//! Compressed fluid (`surface.compressed_density` c, off unless a case sets it; the `dambreak`
+//! preset sets 1.2): a fluid particle with n ≥ c·n⁰ is never a surface particle either. Fluid
+//! that crowds into a wall corner, as the dam break's surge does after it strikes the far wall,
+//! is lopsided too; judged by F alone it is flagged and given P = 0, so nothing pushes it apart
+//! and it collapses further. Measured on the dam break at l0 = 0.005 m and dt = 2.5e-4 s, the
+//! largest n/n⁰ over the run is 12.6 without the rule and 1.30 with c = 1.2, and the far wall's
+//! pressure near the floor over 0.3 s after the impact 0.24 kPa against 1.85 kPa. c = 1 is too
+//! low: fluid squeezed only a little, in the sheet that runs up the far wall, then takes
+//! pressure from a lopsided row and is kicked (the preset at l0 = 0.002 m: 12 m/s at the impact,
+//! a particle out of the domain at 0.39 s, against at most 5.3 m/s with c = 1.2). The wedge
+//! presets leave the rule off: at c = 1 the 10° tilt at l0 = 0.01 m stops on a particle at the
+//! spray root kicked to 42 m/s; at c = 1.2 the constant-velocity wedge at l0 = 0.01 m computes the
+//! same loads as without it.
 //!
 //! Body contact (`surface.contact_distance`, off unless a case sets it; the wedge presets use
 //! 1.5): a fluid particle that passes the density pre-filter and has a wall particle of a rigid
@@ -64,6 +78,8 @@ pub struct SurfaceDetector {
     pub contact_distance: Real,
     /// The pressure of the surface particles.
     pub pressure: SurfacePressure,
+    /// A fluid particle with n ≥ this·n⁰ is never a surface particle (infinite: off).
+    pub compressed_density: Real,
 }
 
 /// The pressure of particle `i` if it is a Dirichlet particle: with
@@ -96,14 +112,18 @@ impl SurfaceDetector {
         let (kind, body, pos, n) = (&p.kind, &p.body, &p.pos, &p.n);
         let alpha = self.alpha * r.f0;
         let nmin = self.density_threshold * r.n0;
+        let nmax = self.compressed_density * r.n0;
         (0..kind.len())
             .into_par_iter()
             .with_min_len(1024)
             .map(|i| {
                 kind[i] != Kind::Dummy
                     && (n[i] < nmin
-                        || ((kind[i] == Kind::Fluid || n[i] < r.n0)
-                            && f[i].norm() > alpha
+                        || ((if kind[i] == Kind::Fluid {
+                            n[i] < nmax
+                        } else {
+                            n[i] < r.n0
+                        }) && f[i].norm() > alpha
                             && !(kind[i] == Kind::Fluid
                                 && self.touches_body(i, kind, body, nb, pos))))
             })

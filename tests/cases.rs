@@ -235,6 +235,51 @@ fn dam_break_front_follows_experiment() {
     );
 }
 
+/// Dam break at l0 = 0.005 m and a step of 0.05·l0 s/m (2.5e-4 s), to 0.6 s: after the surge
+/// strikes the far wall no fluid particle is compressed beyond 1.5 n⁰ and the wall guard never
+/// acts. Without `surface.compressed_density` the surge that crowds into the far corner is
+/// flagged free surface, takes P = 0 and collapses into clusters far beyond that.
+#[test]
+fn dam_break_fluid_stays_uncompressed_after_the_impact() {
+    let run = |compressed: Option<f64>| {
+        let mut case = preset(
+            "dambreak",
+            Overrides {
+                l0: Some(0.005),
+                dt: Some(2.5e-4),
+                end_time: Some(0.6),
+            },
+        );
+        case.surface.compressed_density = compressed;
+        let width = case.tank.width;
+        let mut sim = Simulation::new(case);
+        let cols = sim.columns();
+        let col = |name: &str| cols.iter().position(|c| c == name).unwrap();
+        let (kf, kn) = (col("front_x"), col("max_density"));
+        let (mut struck, mut densest) = (false, 0.0f64);
+        while sim.time() < 0.6 - 1e-9 {
+            sim.step().unwrap();
+            let row = sim.row();
+            struck |= row[kf] >= width;
+            if struck {
+                densest = densest.max(row[kn]);
+            }
+        }
+        assert!(struck, "the surge never reached the far wall");
+        (densest, sim.wall_corrections())
+    };
+    let preset_density = Case::load("dambreak").unwrap().surface.compressed_density;
+    let (with, guard) = run(preset_density);
+    let (without, _) = run(None);
+    println!(
+        "dam break after the impact: largest n/n0 {with:.2} with compressed_density = {preset_density:?}, \
+         {without:.2} without; wall guard {guard}"
+    );
+    assert!(with <= 1.5, "largest n/n0 {with}");
+    assert_eq!(guard, 0, "fluid particles reached a wall face");
+    assert!(without > 1.5, "without the rule: largest n/n0 {without}");
+}
+
 /// The same case gives bit-identical results run after run and for any thread count: every
 /// reduction is summed in a fixed order.
 #[test]

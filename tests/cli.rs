@@ -150,6 +150,12 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
         "surface.contact_distance",
     ),
     (
+        "dambreak",
+        "compressed_density = 1.2 ",
+        "compressed_density = 0.9 ",
+        "surface.compressed_density",
+    ),
+    (
         "wedge-tilt0",
         "drop_height = 0.5 ",
         "drop_height = -2.0 ",

@@ -63,6 +63,7 @@ fn write_series(dir: &Path, body: Option<(f64, f64)>) {
             100.0 * t * t,
             80.0,
             0.0,
+            1.02,
         ];
         if let Some((decel, kf)) = body {
             let v = velocity(t, decel);

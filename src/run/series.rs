@@ -5,8 +5,10 @@ use super::Simulation;
 use crate::math::{Real, Vector};
 use crate::particles::Kind;
 
-/// The `series.csv` columns every run has, in order.
-pub const BASE_COLUMNS: [&str; 9] = [
+/// The `series.csv` columns every run has, in order. `max_density` is the largest number
+/// density of a fluid particle over n⁰, at the step's predicted positions r* where the pressure
+/// solve reads it: how far the fluid is compressed.
+pub const BASE_COLUMNS: [&str; 10] = [
     "t",
     "dt",
     "n_fluid",
@@ -16,6 +18,7 @@ pub const BASE_COLUMNS: [&str; 9] = [
     "kinetic_energy",
     "n_surface",
     "n_escaped",
+    "max_density",
 ];
 
 /// The `series.csv` columns of a body, in order, before one `p_<sensor>` column per sensor.
@@ -78,6 +81,7 @@ impl Simulation {
         let (w, _) = (self.case.tank.width, self.case.tank.height);
         let mut n_fluid = 0usize;
         let (mut vmax, mut ke, mut front, mut escaped) = (0.0f64, 0.0, Real::MIN, 0usize);
+        let mut nmax = 0.0f64;
         for i in 0..p.len() {
             if p.kind[i] != Kind::Fluid {
                 continue;
@@ -87,6 +91,7 @@ impl Simulation {
             vmax = vmax.max(u2);
             ke += 0.5 * m * u2;
             front = front.max(p.pos[i].x);
+            nmax = nmax.max(p.n[i]);
             let x = p.pos[i];
             if x.x < -0.5 * l0 || x.x > w + 0.5 * l0 || x.y < -0.5 * l0 {
                 escaped += 1;
@@ -102,6 +107,7 @@ impl Simulation {
             ke,
             self.last.n_surface as Real,
             escaped as Real,
+            nmax / self.stepper.reference.n0,
         ];
         if self.case.output.front {
             r.push(front + 0.5 * l0);

@@ -230,6 +230,13 @@ impl Case {
                 self.particles.re, s.contact_distance
             ));
         }
+        if let Some(c) = s.compressed_density
+            && !(c.is_finite() && c >= 1.0)
+        {
+            return Err(format!(
+                "surface.compressed_density must be at least 1 (got {c})"
+            ));
+        }
         Ok(())
     }
 

@@ -397,6 +397,11 @@ pub struct SurfaceSpec {
     /// `pressure`: "zero" (default, the paper's P = 0) or "half-spacing" (the hydrostatic
     /// pressure half a spacing inside the surface, see `surface`).
     pub pressure: SurfacePressure,
+    /// `compressed_density`: a fluid particle with n ≥ this·n⁰ is never a surface particle, at
+    /// least 1; absent: a fluid particle is judged by its asymmetry at any density (see
+    /// `surface`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compressed_density: Option<Real>,
 }
 
 impl Default for SurfaceSpec {
@@ -406,6 +411,7 @@ impl Default for SurfaceSpec {
             density_threshold: 0.8,
             contact_distance: 0.0,
             pressure: SurfacePressure::Zero,
+            compressed_density: None,
         }
     }
 }

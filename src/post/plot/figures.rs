@@ -83,6 +83,7 @@ pub fn quantity(column: &str) -> (String, f64) {
         "body_rotation" => ("rad", 1.0),
         "body_omega" => ("rad/s", 1.0),
         "ppe_iterations" => ("per step", 1.0),
+        "max_density" => ("n/n⁰", 1.0),
         "n_fluid" | "n_surface" | "n_escaped" => ("particles", 1.0),
         _ => ("", 1.0),
     };
