@@ -280,6 +280,28 @@ fn dam_break_fluid_stays_uncompressed_after_the_impact() {
     assert!(without > 1.5, "without the rule: largest n/n0 {without}");
 }
 
+/// Before any step the particles carry the number density of their lattice, eq. (5), so the
+/// first frame and the rows of held steps report it: n⁰ at full support.
+#[test]
+fn the_laid_out_particles_carry_their_number_density() {
+    let sim = Simulation::new(preset(
+        "hydrostatic",
+        Overrides {
+            l0: Some(0.02),
+            dt: None,
+            end_time: None,
+        },
+    ));
+    let k = sim
+        .columns()
+        .iter()
+        .position(|c| c == "max_density")
+        .unwrap();
+    let densest = sim.row()[k];
+    println!("laid out: largest n/n0 {densest}");
+    assert!((densest - 1.0).abs() < 1e-9, "largest n/n0 {densest}");
+}
+
 /// The same case gives bit-identical results run after run and for any thread count: every
 /// reduction is summed in a fixed order.
 #[test]

@@ -73,6 +73,12 @@ impl Simulation {
         if sim.held_step().is_some() {
             sim.make_hydrostatic();
         }
+        // The number density of the particles as laid out, eq. (5), for what is written before
+        // the fluid's first step (the first frame, the held steps); every step computes it anew
+        // at r*. The lists of a checked case always build; were they not to, it stays zero.
+        if let Ok(nb) = crate::neighbors::build(&sim.particles, &sim.stepper.reference) {
+            sim.particles.n = crate::operators::number_density(&nb);
+        }
         sim
     }
 
