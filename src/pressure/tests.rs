@@ -1,4 +1,19 @@
 use super::*;
+use crate::math::Vector;
+use crate::particles::Particles;
+
+/// Water 0.2 m deep at rest in a tank 0.3 m wide at l0 = 0.01 m: (l0, ρ, g, H), the reference,
+/// the particles and their neighbour lists.
+fn still_tank() -> ((Real, Real, Real, Real), Reference, Particles, Neighbors) {
+    use crate::boundary;
+    let (l0, rho, g, h) = (0.01, 1000.0, 9.8, 0.2);
+    let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
+    let mut p = Particles::default();
+    boundary::add_block(&mut p, l0, [0.0, 0.3], [0.0, h], |_| false);
+    boundary::add_tank(&mut p, l0, r.re, 0.3, 0.3);
+    let nb = crate::neighbors::build(&p, &r).unwrap();
+    ((l0, rho, g, h), r, p, nb)
+}
 
 /// Water at rest in a tank: the hydrostatic pressure P = ρ g (H − y) (the free surface at
 /// H, wall particles on the floor half a spacing below the fluid) satisfies the assembled
@@ -8,15 +23,7 @@ use super::*;
 /// the order of ρ g l0 and the gradient by more than 1 % of ρ g.
 #[test]
 fn hydrostatic_field_satisfies_the_wall_rows() {
-    use crate::boundary;
-    use crate::math::Vector;
-    use crate::particles::Particles;
-    let (l0, rho, g, h) = (0.01, 1000.0, 9.8, 0.2);
-    let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
-    let mut p = Particles::default();
-    boundary::add_block(&mut p, l0, [0.0, 0.3], [0.0, h], |_| false);
-    boundary::add_tank(&mut p, l0, r.re, 0.3, 0.3);
-    let nb = crate::neighbors::build(&p, &r).unwrap();
+    let ((l0, rho, g, h), r, p, nb) = still_tank();
     let exact: Vec<Real> = p.pos.iter().map(|q| rho * g * (h - q.y)).collect();
     let dirichlet = vec![false; p.len()];
     let source = vec![0.0; p.len()];
@@ -372,18 +379,11 @@ fn a_dirichlet_pressure_enters_its_neighbours_right_hand_side() {
 
 /// Extrapolated tank walls (`tank.wall_pressure = "extrapolated"`): the hydrostatic field
 /// P = ρ g (H − y), continued to the walls above the water as negative values, satisfies the
-/// walls' rows and the fluid's beside them exactly, with the surface row held at its value; a wall row couples only fluid neighbours, and the matrix stays symmetric.
+/// walls' rows and the fluid's beside them exactly, with the surface row held at its value; a
+/// wall row couples only fluid neighbours, and the matrix stays symmetric.
 #[test]
 fn extrapolated_walls_continue_the_hydrostatic_field() {
-    use crate::boundary;
-    use crate::math::Vector;
-    use crate::particles::Particles;
-    let (l0, rho, g, h) = (0.01, 1000.0, 9.8, 0.2);
-    let r = Reference::new(l0, 2.1 * l0, 2.1 * l0);
-    let mut p = Particles::default();
-    boundary::add_block(&mut p, l0, [0.0, 0.3], [0.0, h], |_| false);
-    boundary::add_tank(&mut p, l0, r.re, 0.3, 0.3);
-    let nb = crate::neighbors::build(&p, &r).unwrap();
+    let ((l0, rho, g, h), r, p, nb) = still_tank();
     let wall = |i: usize| p.kind[i] == Kind::Wall;
     let extrapolated: Vec<bool> = (0..p.len()).map(wall).collect();
     let has_fluid = |i: usize| {
