@@ -709,11 +709,10 @@ fn immersed_body_at_rest_feels_its_buoyancy() {
 
 /// A floating wedge held with its keel 0.1 m below the calm surface, with the still-water scheme
 /// of the `hydrostatic` preset, feels the weight of the water it displaces below the water's
-/// level, within 2 %, over 0.5–1 s. The level is the one the water takes ([`water_level`]): the
-/// fluid keeps about a spacing from the body's wall particles, which lie on the outline, so the
-/// body displaces water as if it were about half a spacing thicker and the level rises (by
-/// 1.8 mm, 0.18 l0, here); the pressure follows that level. Against the level of the water as
-/// laid out the force reads 4.7 % high (docs/validation.md).
+/// level, within 2 %, over 0.5–1 s. The level is the one the water takes ([`water_level`]):
+/// particle shifting expands still water near its surface, and the level rises (by 1.7 mm, 0.17
+/// l0, here; 2.6 mm in the same water without the body); the pressure follows that level.
+/// Against the level of the water as laid out the force reads 4.7 % high (docs/validation.md).
 #[test]
 fn floating_body_at_rest_feels_its_buoyancy() {
     let keel = 0.1;

@@ -9,11 +9,8 @@
 //!
 //! **Wall layer on the outline** (documented choice): a body's wall particles lie on its
 //! outline, so its pressure is read, and the force integrated, on the outline itself (see
-//! [`fluid`]); a tank's wall layer lies half a spacing behind the wall's face. The fluid keeps
-//! about one spacing from a wall layer, so the water stands as if the body were about half a
-//! spacing thicker: a body in the water raises the level by that volume, and a floating body's
-//! buoyancy is that of the outline below the raised level (measured for a floating wedge at l0 =
-//! 0.01 m: the level 1.7 mm up, the force within 1.3 % of ρgA below it; docs/validation.md).
+//! [`fluid`]); a tank's wall layer lies half a spacing behind the wall's face, where the fluid
+//! it bounds begins.
 
 pub mod fluid;
 pub mod geometry;
