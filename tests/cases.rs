@@ -57,8 +57,8 @@ fn run_kinetic_energy(sim: &mut Simulation, steps: usize, dt: f64) -> f64 {
 }
 
 /// Still water 1 m deep at l0 = 0.02 m (50 particles deep), dt = 0.001 s (the paper's
-/// g·dt²/l0), the preset's 2 s, with the preset's scheme: the corrected gradient, shifting, the
-/// head of half a spacing at the surface and extrapolated wall pressures.
+/// g·dt²/l0), the preset's 2 s, with the preset's scheme: the corrected gradient, γ = 0.002,
+/// shifting, the head of half a spacing at the surface and extrapolated wall pressures.
 #[test]
 fn still_water_stays_hydrostatic() {
     let o = Overrides {
@@ -116,10 +116,11 @@ fn still_water_stays_hydrostatic() {
         }
     }
     let rms = (s2 / n as f64).sqrt() / (rho * g * h);
-    // The same water with the wedge presets' scheme: eq. (3)'s local-minimum form, no shifting,
-    // P = 0 at the surface and solved wall pressures. Its shear mode.
+    // The same water with the wedge presets' scheme: eq. (3)'s local-minimum form, their γ, no
+    // shifting, P = 0 at the surface and solved wall pressures. Its shear mode.
     let mut old = preset("hydrostatic", o);
     old.pressure.gradient = mps::io::case::GradientForm::LocalMinimum;
+    old.pressure.gamma = Case::load("wedge-tilt0").unwrap().pressure.gamma;
     old.shifting.coefficient = 0.0;
     old.surface.pressure = mps::io::case::SurfacePressure::Zero;
     old.tank.wall_pressure = mps::io::case::WallPressure::Solved;
@@ -155,9 +156,11 @@ fn still_water_stays_hydrostatic() {
         ke_max < 0.1 * ke_old,
         "kinetic energy {ke_max} vs {ke_old} J/m"
     );
-    // No particle runs off: the corners where the surface meets the walls stay quiet. With
-    // solved wall pressures instead of extrapolated ones they reach 0.3 m/s (docs/validation.md).
-    assert!(speed_max < 0.1, "largest fluid speed {speed_max} m/s");
+    // The water stays still: after the first 0.1 s no fluid particle is faster than 0.02 m/s.
+    // With solved wall pressures instead of extrapolated ones the corners where the surface
+    // meets the walls reach 0.3 m/s, and with γ = 0.01 the shift holds particles by the floor
+    // corners at 0.02–0.03 m/s (docs/validation.md).
+    assert!(speed_max < 0.02, "largest fluid speed {speed_max} m/s");
 }
 
 /// Linear interpolation of a time series at `t`.

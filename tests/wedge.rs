@@ -673,10 +673,12 @@ fn water_level(sim: &Simulation, reach: f64) -> f64 {
 }
 
 /// The scheme of the `hydrostatic` preset, the one for still water: the corrected gradient,
-/// particle shifting, the surface's half-spacing head and extrapolated tank walls.
+/// the source term's γ, particle shifting, the surface's half-spacing head and extrapolated tank
+/// walls.
 fn still_water_scheme(c: &mut Case) {
     let h = Case::load("hydrostatic").unwrap();
     c.pressure.gradient = h.pressure.gradient;
+    c.pressure.gamma = h.pressure.gamma;
     c.shifting = h.shifting;
     c.surface.pressure = h.surface.pressure;
     c.tank.wall_pressure = h.tank.wall_pressure;
@@ -710,9 +712,9 @@ fn immersed_body_at_rest_feels_its_buoyancy() {
 /// A floating wedge held with its keel 0.1 m below the calm surface, with the still-water scheme
 /// of the `hydrostatic` preset, feels the weight of the water it displaces below the water's
 /// level, within 2 %, over 0.5–1 s. The level is the one the water takes ([`water_level`]):
-/// particle shifting expands still water near its surface, and the level rises (by 1.7 mm, 0.17
-/// l0, here; 2.6 mm in the same water without the body); the pressure follows that level.
-/// Against the level of the water as laid out the force reads 4.7 % high (docs/validation.md).
+/// the shifted water stretches, and the level rises (by 3.3 mm, 0.33 l0, here; 3.5 mm in the same
+/// water without the body); the pressure follows that level. Against the level of the water as
+/// laid out the force reads 8.1 % high (docs/validation.md).
 #[test]
 fn floating_body_at_rest_feels_its_buoyancy() {
     let keel = 0.1;
