@@ -31,8 +31,9 @@
 //!    `pressure.gradient` chooses (the local minimum subtracted by default, or the corrected
 //!    gradient of [`operators::corrected_gradient_at`]); u^{n+1} = u* + u',
 //!    r^{n+1} = r* + Δt u'.
-//! 8. **Shifting and collisions.** With `shifting.coefficient`, interior fluid particles are
-//!    shifted away from crowded neighbours ([`crate::shifting`], not in the paper); then the
+//! 8. **Shifting and collisions.** With `shifting.coefficient`, fluid particles are shifted
+//!    away from crowded neighbours, along the surface only at the free surface
+//!    ([`crate::shifting`], not in the paper); then the
 //!    collision model of [`crate::collision`] (not in the paper) corrects pairs that came closer
 //!    than d_c.
 
@@ -195,6 +196,13 @@ pub const PRECONDITIONER_MAX_AGE: u64 = 20;
 /// A preconditioner at least [`PRECONDITIONER_EVERY`] solves old is rebuilt once the last solve
 /// needed more than this many iterations beyond the solve it was built at.
 pub const PRECONDITIONER_SLACK: usize = 1;
+
+/// Whether particle `i` is a tank wall particle whose pressure is extrapolated from the fluid
+/// (`tank.wall_pressure = "extrapolated"`; see [`crate::pressure`]).
+#[inline]
+fn extrapolated_at(mode: WallPressure, kind: &[Kind], body: &[u32], i: usize) -> bool {
+    mode == WallPressure::Extrapolated && kind[i] == Kind::Wall && body[i] == NO_BODY
+}
 
 impl Stepper {
     /// Whether the pressure preconditioner is rebuilt at the coming step: on the first step,
@@ -413,13 +421,12 @@ impl Stepper {
         let (r, nb) = (&self.reference, &self.nb);
         let (f, div) = (&self.asymmetry, &self.divergence);
         p.surface = self.detector.detect(r, p, nb, f);
-        let kind = &p.kind;
-        let extrapolated = self.extrapolated(p);
+        let (kind, mode) = (&p.kind, self.wall_pressure);
         let dirichlet: Vec<bool> = (0..p.len())
             .into_par_iter()
             .with_min_len(1024)
             .map(|i| {
-                (p.surface[i] && !extrapolated.get(i).is_some_and(|&e| e))
+                (p.surface[i] && !extrapolated_at(mode, kind, &p.body, i))
                     || (kind[i] == Kind::Wall
                         && !nb.j[nb.range(i)]
                             .iter()
@@ -438,17 +445,16 @@ impl Stepper {
         (dirichlet, source)
     }
 
-    /// Per particle: a tank wall particle whose pressure is extrapolated from the fluid
-    /// (`tank.wall_pressure = "extrapolated"`; see [`crate::pressure`]); empty when the tank's
-    /// walls are solved.
+    /// [`extrapolated_at`] of every particle; empty when the tank's walls are solved.
     fn extrapolated(&self, p: &Particles) -> Vec<bool> {
         if self.wall_pressure != WallPressure::Extrapolated {
             return Vec::new();
         }
+        let mode = self.wall_pressure;
         (0..p.len())
             .into_par_iter()
             .with_min_len(1024)
-            .map(|i| p.kind[i] == Kind::Wall && p.body[i] == NO_BODY)
+            .map(|i| extrapolated_at(mode, &p.kind, &p.body, i))
             .collect()
     }
 
@@ -476,8 +482,9 @@ impl Stepper {
 
     /// Steps 5 and 6: the PPE of eq. (9) assembled at r* (dummy particles take the hydrostatic
     /// continuation of their neighbour's pressure) and solved for P^{n+1}, warm-started from
-    /// Pⁿ; then scattered to the particles, with the given pressure at Dirichlet particles, and negative pressures
-    /// clamped to zero with `pressure.clamp_negative`.
+    /// Pⁿ; then scattered to the particles, with the given pressure at Dirichlet particles, and
+    /// negative pressures clamped to zero with `pressure.clamp_negative` (not at extrapolated
+    /// walls).
     fn pressure(
         &mut self,
         p: &mut Particles,
@@ -538,7 +545,8 @@ impl Stepper {
         self.timings.ppe_setup += st.precond_seconds;
 
         // Scatter, with the Dirichlet values; negative pressures.
-        let clamp = self.clamp;
+        let (clamp, mode) = (self.clamp, self.wall_pressure);
+        let (kind, body) = (&p.kind, &p.body);
         p.p.par_iter_mut().enumerate().for_each(|(i, pi)| {
             let u = sys.unknown_of[i];
             let v = if dirichlet[i] {
@@ -548,7 +556,7 @@ impl Stepper {
             } else {
                 x[u as usize]
             };
-            *pi = if clamp && !extrapolated.get(i).is_some_and(|&e| e) {
+            *pi = if clamp && !extrapolated_at(mode, kind, body, i) {
                 v.max(0.0)
             } else {
                 v
@@ -576,19 +584,14 @@ impl Stepper {
         let (r, nb, rho) = (self.reference, &self.nb, self.rho);
         let head = rho * self.gravity;
         let dummies = Some((&p.kind[..], head));
-        let grad = match self.gradient {
-            GradientForm::Conservative => {
-                operators::gradient_offset(nb, &r, &p.pos, &p.p, dummies, operators::Offset::Zero)
-            }
-            GradientForm::LocalMinimum => operators::gradient_offset(
-                nb,
-                &r,
-                &p.pos,
-                &p.p,
-                dummies,
-                operators::Offset::LocalMinimum(&p.kind),
-            ),
-            GradientForm::Corrected => operators::corrected_gradient(nb, &r, &p.pos, &p.p, dummies),
+        let offset = match self.gradient {
+            GradientForm::Corrected => None,
+            GradientForm::Conservative => Some(operators::Offset::Zero),
+            GradientForm::LocalMinimum => Some(operators::Offset::LocalMinimum(&p.kind)),
+        };
+        let grad = match offset {
+            Some(o) => operators::gradient_offset(nb, &r, &p.pos, &p.p, dummies, o),
+            None => operators::corrected_gradient(nb, &r, &p.pos, &p.p, dummies),
         };
         bodies.pressure_solved(p, dt, t + dt);
         clock.lap(&mut self.timings.operators);

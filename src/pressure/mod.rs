@@ -55,11 +55,13 @@
 //! Dirichlet particles are the free-surface particles and the wall particles without a fluid
 //! neighbour, with a given pressure (zero, or the surface's of `surface::surface_pressure_at`).
 //! They keep a row of their own, the identity row n⁰·P_i = n⁰·P_given, and have no column
-//! elsewhere: a free neighbour's row moves W_ij P_given to its right-hand side, so the system has one row per fluid or wall particle whatever the free surface
-//! does and a preconditioner can be reused from step to step (see `crate::linalg::krylov`). A connected group of unknowns with no Dirichlet neighbour (fluid trapped with
-//! no free surface, which the continuous problem leaves defined only up to a constant) gets its
-//! first particle tied to P = 0 by doubling its diagonal: the system stays symmetric positive
-//! definite, and the group's pressure is then measured from that particle.
+//! elsewhere: a free neighbour's row moves W_ij P_given to its right-hand side. So the system
+//! has one row per fluid or wall particle whatever the free surface does, and a preconditioner
+//! can be reused from step to step (see `crate::linalg::krylov`). A connected group of unknowns
+//! with no Dirichlet neighbour (fluid trapped with no free surface, which the continuous problem
+//! leaves defined only up to a constant) gets its first particle tied to P = 0 by doubling its
+//! diagonal: the system stays symmetric positive definite, and the group's pressure is then
+//! measured from that particle.
 
 use crate::kernel::Reference;
 use crate::linalg::csr::{Csr, UpperTriangle};
