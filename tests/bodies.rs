@@ -424,6 +424,9 @@ fn bodies_that_touch_stop_the_run() {
         let b = &mut c.body[0];
         reshape(b, Shape::Circle);
         b.radius = Some(0.05);
+        // 2.5 l0: room for dummy layers 1 and 2 l0 inside the outline, not for a wall layer
+        // half a spacing inside it.
+        b.wall_layer = mps::io::case::WallLayer::Outline;
         b.name = Some("a".into());
         b.x = 0.3;
         b.drop_height = 0.3;

@@ -12,7 +12,7 @@ use mps::run::{RunOptions, Simulation};
 fn round_trip_and_truncation() {
     let mut c = Case::load("wedge-constant-velocity").unwrap();
     c.apply(&Overrides {
-        l0: Some(0.05),
+        l0: Some(0.025),
         dt: None,
         end_time: None,
     })

@@ -284,6 +284,18 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
         "body.vertices: the section is too thin",
     ),
     (
+        "cylinder-constant-velocity",
+        "radius = 0.1 ",
+        "wall_layer = \"half-spacing\"\nradius = 0.012 ",
+        "body.radius: the section is too thin for its dummy layers (no outline 2.5 l0 inside it)",
+    ),
+    (
+        "wedge-tilt0",
+        "wall_layer = \"half-spacing\"",
+        "wall_layer = \"inside\"",
+        "wall_layer",
+    ),
+    (
         "wedge-tilt0",
         "shape = \"wedge\"\ndeadrise = 30.0            # deg\nbreadth = 0.5              # m (assumption)\ntilt = 0.0",
         "shape = \"circle\"\nradius = 0.1\nvertices_file = \"section.csv\"",

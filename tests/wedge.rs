@@ -394,6 +394,42 @@ fn constant_velocity_entry_against_wagner_theory() {
     assert!(c > c_karman && c < 1.2 * c_wagner, "wetted half-width {c}");
 }
 
+/// The wall layer half a spacing inside the outline (the wedge presets' `body.wall_layer`)
+/// against the paper's on the outline, at constant velocity and l0 = 0.01 m: on the outline the
+/// fluid meets a wedge half a spacing fatter, which wets early and reads a larger force
+/// coefficient over 5–25 ms; inside it, the coefficient is nearer generalized Wagner's 16.7.
+#[test]
+fn a_wall_layer_inside_the_outline_removes_the_fat_body_force() {
+    use mps::io::case::WallLayer;
+    let cf = |wall: WallLayer| {
+        let case = wedge("wedge-constant-velocity", 0.01, |c| {
+            c.body[0].wall_layer = wall
+        });
+        let (rho, v) = (case.physics.density, 3.13f64);
+        let (sim, rows) = run_after_entry(case, 0.025);
+        let te = sim.t_entry().unwrap();
+        let (kf, kt) = (col(&sim, "force_y"), col(&sim, "t"));
+        let w: Vec<f64> = rows
+            .iter()
+            .filter(|r| r[kt] - te >= 0.005 && r[kt] - te <= 0.025)
+            .map(|r| r[kf] / (rho * v.powi(3) * (r[kt] - te)))
+            .collect();
+        w.iter().sum::<f64>() / w.len() as f64
+    };
+    let (inside, outline) = (cf(WallLayer::HalfSpacing), cf(WallLayer::Outline));
+    let gen_wagner = 16.7;
+    println!(
+        "F/(rho V^3 t) over 5-25 ms: wall layer half a spacing inside {inside:.2} ({:+.1} %), on the outline {outline:.2} ({:+.1} %)",
+        100.0 * (inside / gen_wagner - 1.0),
+        100.0 * (outline / gen_wagner - 1.0)
+    );
+    assert!(outline > inside, "{outline} against {inside}");
+    assert!(
+        (inside - gen_wagner).abs() < 0.5 * (outline - gen_wagner).abs(),
+        "{inside} against {outline}"
+    );
+}
+
 /// The preset's compressibility term (`pressure.sound_speed`) against the paper's
 /// incompressible PPE, at l0 = 0.01 m: the step-to-step roughness of the force over 5–25 ms after
 /// entry (about a 2-ms moving average, as `summary.json` reports it) falls by more than a third,
@@ -672,13 +708,15 @@ fn water_level(sim: &Simulation, reach: f64) -> f64 {
     sum / n as f64 + 0.5 * l0
 }
 
-/// The scheme of the `hydrostatic` preset, the one for still water: the corrected gradient,
-/// the source term's γ, particle shifting, the surface's half-spacing head and extrapolated tank
-/// walls.
+/// The scheme of the `hydrostatic` preset, the one for still water (the corrected gradient,
+/// particle shifting, the surface's half-spacing head and extrapolated tank walls), with the
+/// source term's γ = 0.01 that water beside a body needs: at the preset's γ = 0.002 the water by
+/// the held wedge gathers into clusters from 0.5 s on (n up to 21 n⁰ by 1 s), as a heaving
+/// circle's does after 1.75 s (docs/validation.md, "Buoyancy at rest").
 fn still_water_scheme(c: &mut Case) {
     let h = Case::load("hydrostatic").unwrap();
     c.pressure.gradient = h.pressure.gradient;
-    c.pressure.gamma = h.pressure.gamma;
+    c.pressure.gamma = 0.01;
     c.shifting = h.shifting;
     c.surface.pressure = h.surface.pressure;
     c.tank.wall_pressure = h.tank.wall_pressure;
@@ -710,11 +748,11 @@ fn immersed_body_at_rest_feels_its_buoyancy() {
 }
 
 /// A floating wedge held with its keel 0.1 m below the calm surface, with the still-water scheme
-/// of the `hydrostatic` preset, feels the weight of the water it displaces below the water's
+/// ([`still_water_scheme`]), feels the weight of the water it displaces below the water's
 /// level, within 2 %, over 0.5–1 s. The level is the one the water takes ([`water_level`]):
-/// the shifted water stretches, and the level rises (by 3.3 mm, 0.33 l0, here; 3.5 mm in the same
-/// water without the body); the pressure follows that level. Against the level of the water as
-/// laid out the force reads 8.1 % high (docs/validation.md).
+/// the shifted water stretches, and the level rises (by 2.1 mm, 0.21 l0, here); the pressure
+/// follows that level. Against the level of the water as laid out the force reads 4.1 % high
+/// (docs/validation.md).
 #[test]
 fn floating_body_at_rest_feels_its_buoyancy() {
     let keel = 0.1;

@@ -1,13 +1,26 @@
 //! The body's particles among the fluid's: placing them with the body, the pressure force on
 //! it, its gap to the fluid, and fluid kept out of it.
 //!
-//! **Force** (documented choice): the pressure integrated over the body's wall layer,
-//! F = −Σ_j P_j n_j Δs_j, with P_j the solved pressure of wall particle j, n_j the outward normal
+//! **Pressure on the outline** (documented choice). Wall particle j stands for the outline
+//! point s_j of its element. When the wall layer lies inside the outline, its solved pressure
+//! P_j is continued to s_j by the pressure gradient at a wall that moves with the body,
+//! ∇P = ρ (g − a_w), which the fluid's momentum equation gives at a wall it cannot cross:
+//!
+//! P(s_j) = max(0, P_j + ρ (g − a_w)·(s_j − r_j)),  for P_j > 0 (a dry particle stays dry),
+//!
+//! with a_w = a_G + ω̇ × (s_j − r_G) − ω² (s_j − r_G) the acceleration of the wall there: a free
+//! body's under the last step's force (the one its position was advanced with), a prescribed
+//! body's from its velocity table. The continuation makes a held body's buoyancy that of its
+//! outline, not of its wall layer's polygon, and the pressure the sensors and profiles read that
+//! on the body's surface. On the outline, s_j = r_j and P(s_j) = P_j to the bit.
+//!
+//! **Force** (documented choice): the pressure integrated over the outline,
+//! F = −Σ_j P(s_j) n_j Δs_j, with n_j the outward normal
 //! of the outline there and Δs_j the length of outline the particle stands for; a corner stands
 //! for half of each of its edges, n_j Δs_j = ½(Δs n + Δs' n'), so that the sum is the
 //! trapezoidal rule on every edge and a hydrostatic pressure gives exactly the buoyancy of the
-//! outline (see [`super::geometry::outline_elements`]); the moment about the centre of gravity is
-//! M_G = Σ_j (r_j − r_G) × (−P_j n_j Δs_j). The pairwise reaction of eq. (3) is not used: with the
+//! outline (see [`super::geometry::wall_elements`]); the moment about the centre of gravity is
+//! M_G = Σ_j (s_j − r_G) × (−P(s_j) n_j Δs_j). The pairwise reaction of eq. (3) is not used: with the
 //! default local-minimum gradient (see `step`) a uniform pressure exerts no pair force, so the
 //! pairs carry only pressure differences and not the P·n·ds load on the wall.
 
@@ -72,12 +85,25 @@ pub fn gaps_to_fluid(bodies: &[RigidBody], p: &Particles) -> Vec<Real> {
         )
 }
 
-/// The pressure force and moment of the fluid on each body, integrated over its wall layer
-/// (see the module notes).
-pub fn pressure_forces(bodies: &mut [RigidBody], p: &Particles) {
+/// The pressure on the outline and the pressure force and moment of the fluid on each body,
+/// after the solve of the step of length `dt` ending at `t` (see the module notes).
+pub fn pressure_forces(
+    bodies: &mut [RigidBody],
+    p: &Particles,
+    density: Real,
+    gravity: Vector,
+    dt: Real,
+    t: Real,
+) {
+    // The wall's acceleration, before the last step's force is replaced.
+    let accelerations: Vec<(Vector, Real)> = bodies
+        .iter()
+        .map(|b| b.acceleration(dt, t, gravity))
+        .collect();
     for b in bodies.iter_mut() {
         b.force = Vector::ZERO;
         b.moment = 0.0;
+        b.wall_pressure.iter_mut().for_each(|w| *w = 0.0);
     }
     // Serial, in particle order: a fixed summation order whatever the thread count.
     for i in 0..p.len() {
@@ -86,10 +112,22 @@ pub fn pressure_forces(bodies: &mut [RigidBody], p: &Particles) {
             continue;
         }
         let b = &mut bodies[k as usize];
-        let (normal, ds) = b.elements[(p.id[i] - b.first_id) as usize];
-        let f = (-p.p[i] * ds) * normal.rotated(b.theta);
+        let e = (p.id[i] - b.first_id) as usize;
+        let el = b.elements[e];
+        let s = b.to_world(el.surface);
+        let shift = s - p.pos[i];
+        let pressure = if shift == Vector::ZERO {
+            p.p[i]
+        } else {
+            let (a_g, alpha) = accelerations[k as usize];
+            let r = s - b.x;
+            let a_wall = a_g + alpha * r.perp() - (b.omega * b.omega) * r;
+            (p.p[i] + density * (gravity - a_wall).dot(shift)).max(0.0)
+        };
+        b.wall_pressure[e] = pressure;
+        let f = (-pressure * el.ds) * el.normal.rotated(b.theta);
         b.force += f;
-        b.moment += (p.pos[i] - b.x).cross(f);
+        b.moment += (s - b.x).cross(f);
     }
 }
 

@@ -54,36 +54,118 @@ pub fn lay_outline(poly: &[Vector], l0: Real) -> Vec<Vector> {
     pts
 }
 
-/// The wall points of [`lay_outline`], each with its outward normal n and the length Δs of
-/// outline it stands for (n Δs the sum of its halves of the two edges at a corner), for a
-/// counter-clockwise polygon.
-pub fn outline_elements(poly: &[Vector], l0: Real) -> Vec<(Vector, Vector, Real)> {
-    let n = poly.len();
+/// The wall particles of a body whose wall layer is the polygon `wall`, either `outline` itself
+/// or its offset inward by `depth` ([`offset_inward`], corner k of the one facing corner k of
+/// the other), laid as [`lay_outline`] lays `wall`. Each is returned with the outline point s it
+/// stands for, the outline's outward normal n there and the length Δs of outline it stands for:
+///
+/// - a particle inside an edge stands for its normal projection s = r + depth·n onto the
+///   outline's edge, a corner particle for the outline's corner;
+/// - n Δs are the weights of the trapezoidal rule over those points of each edge (at a corner
+///   the sum of its halves of the two edges, n Δs = ½(h n + h' n')), so that Σ n_j Δs_j = 0
+///   around the outline and −Σ P(s_j) n_j Δs_j is exact for a pressure linear along each edge,
+///   such as a body's buoyancy.
+///
+/// With the wall on the outline (depth 0) the points are those of [`lay_outline`] and every
+/// edge's points are evenly spaced.
+pub fn wall_elements(outline: &[Vector], wall: &[Vector], depth: Real, l0: Real) -> Vec<WallPoint> {
+    let n = outline.len();
+    // Edge k of the wall polygon: its start, direction, outward normal, particle spacing and
+    // count, and the outline's stretch beyond it at each end: the distance along outline edge
+    // k from its corner to the projection of the wall's corner (the same at both corners of
+    // the outline when depth = 0: none).
     let edge = |k: usize| {
-        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        let next = (k + 1) % n;
+        let (a, b) = (wall[k], wall[next]);
         let t = b - a;
         let segs = (t.norm() / l0).round().max(1.0);
         let u = (1.0 / t.norm()) * t;
-        (a, t, Vector::new(u.y, -u.x), t.norm() / segs, segs as usize)
+        let head = (a - outline[k]).dot(u);
+        let tail = (outline[next] - b).dot(u);
+        (
+            a,
+            t,
+            Vector::new(u.y, -u.x),
+            t.norm() / segs,
+            segs as usize,
+            head,
+            tail,
+        )
+    };
+    // The gaps between consecutive points of an edge: the first from the corner, the last to
+    // the next corner (one gap, corner to corner, for an edge of one segment).
+    let first_gap = |ds: Real, segs: usize, head: Real, tail: Real| {
+        if segs == 1 {
+            head + ds + tail
+        } else {
+            head + ds
+        }
+    };
+    let last_gap = |ds: Real, segs: usize, head: Real, tail: Real| {
+        if segs == 1 {
+            head + ds + tail
+        } else {
+            ds + tail
+        }
     };
     let mut out = Vec::new();
-    for k in 0..n {
-        let (a, t, normal, ds, segs) = edge(k);
-        let (_, _, prev_normal, prev_ds, _) = edge((k + n - 1) % n);
+    for (k, &corner) in outline.iter().enumerate() {
+        let (a, t, normal, ds, segs, head, tail) = edge(k);
+        let (_, _, prev_normal, prev_ds, prev_segs, prev_head, prev_tail) = edge((k + n - 1) % n);
+        let h = first_gap(ds, segs, head, tail);
+        let h_prev = last_gap(prev_ds, prev_segs, prev_head, prev_tail);
         for i in 0..segs {
             let q = a + (i as Real / segs as Real) * t;
             if i == 0 {
-                // A corner stands for half of each edge: n Δs = ½(Δs n + Δs' n'), so that
-                // Σ n_j Δs_j = 0 around the outline and −Σ P_j n_j Δs_j is the trapezoidal rule on
-                // every edge, exact for a linear pressure (a body's buoyancy).
-                let m = 0.5 * (ds * normal + prev_ds * prev_normal);
-                out.push((q, (1.0 / m.norm()) * m, m.norm()));
+                let m = 0.5 * (h * normal + h_prev * prev_normal);
+                out.push(WallPoint {
+                    wall: q,
+                    surface: corner,
+                    normal: (1.0 / m.norm()) * m,
+                    ds: m.norm(),
+                });
             } else {
-                out.push((q, normal, ds));
+                let before = if i == 1 { h } else { ds };
+                let after = if i == segs - 1 {
+                    last_gap(ds, segs, head, tail)
+                } else {
+                    ds
+                };
+                out.push(WallPoint {
+                    wall: q,
+                    surface: q + depth * normal,
+                    normal,
+                    ds: 0.5 * (before + after),
+                });
             }
         }
     }
     out
+}
+
+/// The wall layer of a body `depth` inside its `outline` (0: on it), laid by [`wall_elements`];
+/// `None` when the outline has no room for it.
+pub fn wall_layer(outline: &[Vector], depth: Real, l0: Real) -> Option<Vec<WallPoint>> {
+    let wall = if depth > 0.0 {
+        offset_inward(outline, depth)?
+    } else {
+        outline.to_vec()
+    };
+    Some(wall_elements(outline, &wall, depth, l0))
+}
+
+/// A wall particle of [`wall_elements`]: where it lies, the outline point it stands for, the
+/// outline's outward normal there and the length of outline it stands for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallPoint {
+    /// The particle (m).
+    pub wall: Vector,
+    /// The outline point s (m).
+    pub surface: Vector,
+    /// Outward normal n.
+    pub normal: Vector,
+    /// Length Δs (m).
+    pub ds: Real,
 }
 
 /// The polygon offset inward by `d` (each edge moved along its inward normal, corners where
@@ -111,8 +193,13 @@ pub fn offset_inward(poly: &[Vector], d: Real) -> Option<Vec<Vector>> {
         let s = (p2 - p1).cross(t2) / den;
         out.push(p1 + s * t1);
     }
-    // Collapsed if orientation flipped or the area vanished; folded where a thin part of a
-    // non-convex section has no room for it (its edges cross).
+    // Collapsed if an edge turned round (a convex polygon offset past its inradius comes out
+    // point-reflected, with its orientation kept), the orientation flipped or the area
+    // vanished; folded where a thin part of a non-convex section has no room for it (its edges
+    // cross).
+    if (0..n).any(|k| (out[(k + 1) % n] - out[k]).dot(lines[k].1) <= 0.0) {
+        return None;
+    }
     let (a, _, _) = polygon_properties(&out);
     let (a0, _, _) = polygon_properties(poly);
     if a <= 0.0 || a > a0 || (!convex(poly) && crossing_edges(&out).is_some()) {
@@ -247,7 +334,41 @@ mod tests {
             assert!((distance_to_outline(&w, *q) - 0.01).abs() < 1e-9);
         }
         assert!(offset_inward(&w, 1.0).is_none());
+        // A square offset past its inradius would come out point-reflected: refused.
+        let sq = [
+            Vector::new(0.0, 0.0),
+            Vector::new(1.0, 0.0),
+            Vector::new(1.0, 1.0),
+            Vector::new(0.0, 1.0),
+        ];
+        assert!(offset_inward(&sq, 0.4).is_some());
+        assert!(offset_inward(&sq, 0.6).is_none());
+        // On the outline the wall points are lay_outline's; half a spacing inside, each stands
+        // for a point of the outline, and the rule integrates a linear pressure exactly: the
+        // buoyancy ρ g A and the zero of a uniform pressure.
+        let on = wall_elements(&w, &w, 0.0, 0.005);
+        assert_eq!(on.iter().map(|e| e.wall).collect::<Vec<_>>(), pts);
+        assert!(on.iter().all(|e| e.surface == e.wall));
+        let (area, _, _) = polygon_properties(&w);
+        for depth in [0.0, 0.0025, 0.004] {
+            let inner = offset_inward(&w, depth).unwrap();
+            let els = wall_elements(&w, &inner, depth, 0.005);
+            let (mut f, mut uniform) = (Vector::ZERO, Vector::ZERO);
+            for e in &els {
+                assert!((distance_to_outline(&w, e.surface)).abs() < 1e-12);
+                assert!((distance_to_outline(&w, e.wall) - depth).abs() < 1e-9);
+                let p = 9800.0 * (1.0 - e.surface.y); // water to y = 1 m over the section
+                f += (-p * e.ds) * e.normal;
+                uniform += e.ds * e.normal;
+            }
+            assert!(
+                (f.y - 9800.0 * area).abs() < 1e-9 * 9800.0 * area,
+                "{depth}: {f:?}"
+            );
+            assert!(f.x.abs() < 1e-9 && uniform.norm() < 1e-12, "{depth}");
+        }
     }
+
     #[test]
     fn crossing_and_folding_outlines_are_found() {
         let v = |p: &[(Real, Real)]| {

@@ -7,10 +7,16 @@
 //! the ½ Δt² term makes a fall through air exact, see [`RigidBody::advance_position`]); after the
 //! pressure solve the force F^{n+1} at r* gives V^{n+1} = Vⁿ + Δt (g + F^{n+1}/M).
 //!
-//! **Wall layer on the outline** (documented choice): a body's wall particles lie on its
-//! outline, so its pressure is read, and the force integrated, on the outline itself (see
-//! [`fluid`]); a tank's wall layer lies half a spacing behind the wall's face, where the fluid
-//! it bounds begins.
+//! **Wall layer** (`body.wall_layer`, a choice; the paper lays it on the outline, Fig. 3). A
+//! fluid particle keeps about a spacing from the wall particles, and the fluid it stands for
+//! ends half a spacing short of them, as at its free surface. With the wall layer on the outline
+//! the body the fluid sees is therefore half a spacing fatter than the outline: a wedge wets
+//! early, and its constant-velocity force comes out 16 / 7 / 3.4 % above the converged value at
+//! l0 = 0.01 / 0.005 / 0.0025 m, first order in l0 as such an offset gives. With
+//! `"half-spacing"` the wall layer lies half a spacing inside the outline, as a tank's wall
+//! layer lies half a spacing behind its face, so that the fluid's own boundary is the outline.
+//! Either way the pressure is read, and the force integrated, on the outline itself (see
+//! [`fluid`]).
 
 pub mod fluid;
 pub mod geometry;
@@ -21,8 +27,8 @@ pub mod sensors;
 pub use crate::io::case::Dof;
 pub use fluid::{gaps_to_fluid, keep_outside_bodies, place_particles, pressure_forces};
 pub use geometry::{
-    distance_to_outline, inside, lay_outline, nearest_on_outline, offset_inward, outline_elements,
-    polygon_properties, wedge_outline,
+    WallPoint, distance_to_outline, inside, lay_outline, nearest_on_outline, offset_inward,
+    polygon_properties, wall_elements, wall_layer, wedge_outline,
 };
 pub use rigid::{FLAT_SIDE_DEG, Motion, RigidBody};
 pub use section::Section;
@@ -39,6 +45,8 @@ pub struct Bodies {
     pub list: Vec<RigidBody>,
     /// Gravity vector (m/s²).
     pub gravity: Vector,
+    /// The fluid's density (kg/m³).
+    pub density: Real,
 }
 
 impl crate::step::Coupling for Bodies {
@@ -56,7 +64,7 @@ impl crate::step::Coupling for Bodies {
         if self.list.is_empty() {
             return;
         }
-        pressure_forces(&mut self.list, p);
+        pressure_forces(&mut self.list, p, self.density, self.gravity, dt, t_end);
         for b in self.list.iter_mut() {
             b.advance_velocity(dt, t_end, self.gravity);
         }
@@ -109,6 +117,7 @@ fn body_from_spec(case: &crate::io::case::Case, spec: &crate::io::case::BodySpec
         force: Vector::ZERO,
         moment: 0.0,
         elements: Vec::new(),
+        wall_pressure: Vec::new(),
         first_id: 0,
         outline: section.outline,
     };

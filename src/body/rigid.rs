@@ -4,7 +4,7 @@
 //! I dω/dt = M_G, each only for the degrees of freedom listed in `dofs`; the others stay fixed.
 //! `prescribed` motion follows a given velocity.
 
-use super::geometry::{lay_outline, offset_inward, outline_elements};
+use super::geometry::{lay_outline, offset_inward, wall_layer};
 use super::sensors::Sensor;
 use crate::io::case::Dof;
 use crate::math::{Real, Vector};
@@ -22,6 +22,18 @@ pub enum Motion {
     Free(Vec<Dof>),
     /// Prescribed velocity: a table of (t, vx, vy), linearly interpolated (one row: constant).
     Prescribed(Vec<(Real, Real, Real)>),
+}
+
+/// The piece of outline a wall particle stands for, in the body frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallElement {
+    /// Outward normal of the outline there.
+    pub normal: Vector,
+    /// Length of outline (m).
+    pub ds: Real,
+    /// The outline point the particle stands for (m): the particle itself when the wall layer
+    /// lies on the outline.
+    pub surface: Vector,
 }
 
 /// A rigid body: its outline, mass properties, state and sensors.
@@ -53,8 +65,11 @@ pub struct RigidBody {
     pub force: Vector,
     /// Last hydrodynamic moment about the centre of gravity (N·m/m).
     pub moment: Real,
-    /// Outward normal (body frame) and outline length of each wall particle, in creation order.
-    pub elements: Vec<(Vector, Real)>,
+    /// The piece of outline of each wall particle, in creation order.
+    pub elements: Vec<WallElement>,
+    /// The pressure on the outline at each element, from the last pressure solve (Pa); see
+    /// [`super::fluid`].
+    pub wall_pressure: Vec<Real>,
     /// Stable id of the body's first wall particle; wall particle k has id `first_id + k`.
     pub first_id: u32,
 }
@@ -176,12 +191,29 @@ impl RigidBody {
         self.to_world(self.outline[self.lowest_corner()])
     }
 
-    /// Adds the body's particles (wall layer on the outline, dummy layers inside) to `p`, with
-    /// body index `id`.
-    pub fn add_particles(&mut self, p: &mut Particles, id: u32, l0: Real, layers: usize) {
-        let elements = outline_elements(&self.outline, l0);
+    /// Adds the body's particles to `p`, with body index `id`: the wall layer `depth` inside the
+    /// outline (0: on it), each wall particle with the piece of outline it stands for
+    /// ([`super::geometry::wall_elements`]); then `layers` dummy layers at every l0 further in.
+    pub fn add_particles(
+        &mut self,
+        p: &mut Particles,
+        id: u32,
+        l0: Real,
+        layers: usize,
+        depth: Real,
+    ) {
+        // A checked case's section has room for its layers (`Case::check`).
+        let elements = wall_layer(&self.outline, depth, l0).expect("a checked section");
         self.first_id = p.len() as u32;
-        self.elements = elements.iter().map(|e| (e.1, e.2)).collect();
+        self.elements = elements
+            .iter()
+            .map(|e| WallElement {
+                normal: e.normal,
+                ds: e.ds,
+                surface: e.surface,
+            })
+            .collect();
+        self.wall_pressure = vec![0.0; self.elements.len()];
         let add = |pts: Vec<Vector>, kind: Kind, p: &mut Particles| {
             for q in pts {
                 p.push(self.to_world(q), kind, id);
@@ -190,9 +222,9 @@ impl RigidBody {
                 p.vel[i] = self.velocity_at(q);
             }
         };
-        add(elements.iter().map(|e| e.0).collect(), Kind::Wall, p);
+        add(elements.iter().map(|e| e.wall).collect(), Kind::Wall, p);
         for k in 1..=layers {
-            match offset_inward(&self.outline, k as Real * l0) {
+            match offset_inward(&self.outline, depth + k as Real * l0) {
                 Some(poly) => add(lay_outline(&poly, l0), Kind::Dummy, p),
                 None => break,
             }
@@ -240,6 +272,27 @@ impl RigidBody {
             }
         }
         self.x += dx;
+    }
+
+    /// The acceleration of the centre of gravity and the angular acceleration over the step of
+    /// length `dt` ending at `t`: a free body's under the last step's force and moment, in its
+    /// free degrees of freedom (the acceleration its position was advanced with); a prescribed
+    /// body's from its velocity at `t`.
+    pub fn acceleration(&self, dt: Real, t: Real, gravity: Vector) -> (Vector, Real) {
+        match &self.motion {
+            Motion::Free(dofs) => {
+                let a = gravity + (1.0 / self.mass) * self.force;
+                let free = |d: Dof, v: Real| if dofs.contains(&d) { v } else { 0.0 };
+                (
+                    Vector::new(free(Dof::X, a.x), free(Dof::Y, a.y)),
+                    free(Dof::Rotation, self.moment / self.inertia),
+                )
+            }
+            Motion::Prescribed(table) => (
+                (1.0 / dt) * (Self::prescribed_velocity(table, t) - self.v),
+                0.0,
+            ),
+        }
     }
 
     /// Updates the velocity from gravity and the force/moment at the end of the step ending at
@@ -318,6 +371,7 @@ pub(super) mod tests {
             force: Vector::ZERO,
             moment: 0.0,
             elements: Vec::new(),
+            wall_pressure: Vec::new(),
             first_id: 0,
         }
     }

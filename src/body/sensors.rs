@@ -1,5 +1,6 @@
 //! Pressure sensors on a body's sides, moving with it.
 
+use super::rigid::RigidBody;
 use crate::math::{Real, Vector};
 use crate::particles::{Kind, Particles};
 
@@ -15,13 +16,18 @@ pub struct Sensor {
 }
 
 impl Sensor {
-    /// The reading of the sensor at `at`, its place in the world frame: the mean pressure of
-    /// the wall particles of body `id` within its radius (0 when there are none).
-    pub fn read(&self, at: Vector, p: &Particles, id: u32) -> Real {
+    /// The reading of the sensor at `at`, its place in the world frame: the mean pressure on
+    /// the outline of `body`, index `id`, over the points of its wall elements within the
+    /// sensor's radius (0 when there are none), taken in particle order.
+    pub fn read(&self, at: Vector, p: &Particles, body: &RigidBody, id: u32) -> Real {
         let (mut sum, mut n) = (0.0, 0usize);
         for i in 0..p.len() {
-            if p.body[i] == id && p.kind[i] == Kind::Wall && (p.pos[i] - at).norm() <= self.radius {
-                sum += p.p[i];
+            if p.body[i] != id || p.kind[i] != Kind::Wall {
+                continue;
+            }
+            let e = (p.id[i] - body.first_id) as usize;
+            if (body.to_world(body.elements[e].surface) - at).norm() <= self.radius {
+                sum += body.wall_pressure[e];
                 n += 1;
             }
         }

@@ -1,9 +1,9 @@
 //! Pressure profiles along a body: at chosen times after entry (`output.profiles`), the pressure
-//! of each of the body's wall particles with its place on the outline, written to
+//! on the outline at each of the body's wall elements with its place there, written to
 //! `profiles.csv`, and the peak of each profile in `summary.json`.
 //!
-//! A profile is the solver's own pressure at the first step that ends at or after its time, not
-//! interpolated in time. Positions are in the body's frame measured from the keel: x across the
+//! A profile is the solver's own pressure on the outline (see `body::fluid`) at the first step
+//! that ends at or after its time, not interpolated in time. Positions are in the body's frame measured from the keel: x across the
 //! body, y up along its axis, so a tilted or rolling wedge reads as an upright one.
 
 use super::Simulation;
@@ -77,8 +77,9 @@ impl Simulation {
             let points = (0..p.len())
                 .filter(|&i| p.body[i] == 0 && p.kind[i] == Kind::Wall)
                 .map(|i| {
-                    let q = b.to_local(p.pos[i]) - b.keel;
-                    [q.x, q.y, p.p[i]]
+                    let e = (p.id[i] - b.first_id) as usize;
+                    let q = b.elements[e].surface - b.keel;
+                    [q.x, q.y, b.wall_pressure[e]]
                 })
                 .collect();
             self.records.profiles.push(Profile {

@@ -35,11 +35,14 @@ impl Simulation {
         let rmax = l0 * case.particles.re.max(case.particles.re_laplacian);
         let mut particles = Particles::default();
         let list = body::from_case(&case);
+        let depths: Vec<Real> = case.body.iter().map(|b| b.wall_layer.depth(l0)).collect();
         let outlines: Vec<Vec<Vector>> = list.iter().map(|b| b.world_outline()).collect();
+        // Fluid is laid at least 0.75 l0 from a body's wall layer.
         let blocked = |q: Vector| {
             outlines
                 .iter()
-                .any(|o| body::inside(o, q) || body::distance_to_outline(o, q) < 0.75 * l0)
+                .zip(&depths)
+                .any(|(o, d)| body::inside(o, q) || body::distance_to_outline(o, q) < 0.75 * l0 - d)
         };
         for b in &case.fluid {
             boundary::add_block(&mut particles, l0, b.x, b.y, blocked);
@@ -48,6 +51,7 @@ impl Simulation {
         let mut bodies = Bodies {
             list: Vec::new(),
             gravity: Vector::new(0.0, -case.physics.gravity),
+            density: case.physics.density,
         };
         for (k, mut b) in list.into_iter().enumerate() {
             b.add_particles(
@@ -55,6 +59,7 @@ impl Simulation {
                 k as u32,
                 l0,
                 boundary::dummy_layers(l0, rmax),
+                depths[k],
             );
             bodies.list.push(b);
         }
@@ -277,7 +282,7 @@ impl Simulation {
         let mut k = 0;
         for (id, b) in self.bodies.list.iter().enumerate() {
             for s in &b.sensors {
-                let p = s.read(b.to_world(s.local), &self.particles, id as u32);
+                let p = s.read(b.to_world(s.local), &self.particles, b, id as u32);
                 r.sensor_values[k] = p;
                 if p > r.sensor_peaks[k].0 {
                     r.sensor_peaks[k] = (p, self.t);

@@ -345,11 +345,15 @@ impl Case {
     fn check_body(&self, b: &BodySpec) -> Result<Section, String> {
         let l0 = self.particles.l0;
         let section = Section::of(b, l0)?;
-        // Every dummy layer must fit inside the section: without them the wall particles lack
-        // support and the fluid is not kept out.
+        // The wall layer and every dummy layer must fit inside the section: without them the
+        // wall particles lack support and the fluid is not kept out.
         let rmax = l0 * self.particles.re.max(self.particles.re_laplacian);
-        for k in 1..=crate::boundary::dummy_layers(l0, rmax) {
-            if crate::body::offset_inward(&section.outline, k as Real * l0).is_none() {
+        let depth = b.wall_layer.depth(l0);
+        for k in 0..=crate::boundary::dummy_layers(l0, rmax) {
+            let d = depth + k as Real * l0;
+            if d > 0.0 && crate::body::offset_inward(&section.outline, d).is_none() {
+                // The depth in l0, a whole or a half number.
+                let k = (2.0 * d / l0).round() / 2.0;
                 let key = match b.shape {
                     Shape::Wedge => "breadth",
                     Shape::Polygon => "vertices",

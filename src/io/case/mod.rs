@@ -13,7 +13,7 @@ pub mod schema;
 pub use load::Overrides;
 pub use options::{
     Auto, Dof, GradientForm, MotionKind, Shape, Side, Solver, Start, SurfacePressure, TimeStep,
-    WallPressure,
+    WallLayer, WallPressure,
 };
 pub use presets::{DEFAULT_PRESET, PRESETS, Preset};
 pub use schema::{

@@ -41,6 +41,29 @@ pub enum WallPressure {
     Extrapolated,
 }
 
+/// `body.wall_layer`: where a body's wall layer lies against its outline.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallLayer {
+    /// `"outline"`: on the outline, as in the paper's Fig. 3. The fluid then keeps half a
+    /// spacing off the wall particles' centres, so the body it sees is half a spacing fatter.
+    #[default]
+    Outline,
+    /// `"half-spacing"`: half a spacing inside the outline, as a tank's wall layer lies half a
+    /// spacing behind its face, so that the body the fluid sees is the outline (`body`).
+    HalfSpacing,
+}
+
+impl WallLayer {
+    /// The depth of the wall layer inside the outline at spacing `l0` (m).
+    pub fn depth(self, l0: Real) -> Real {
+        match self {
+            WallLayer::Outline => 0.0,
+            WallLayer::HalfSpacing => 0.5 * l0,
+        }
+    }
+}
+
 /// `body.start`: where and how fast the body starts.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

@@ -2,7 +2,7 @@
 
 use super::options::{
     Dof, GradientForm, MotionKind, Shape, Side, Solver, Start, SurfacePressure, TimeStep,
-    WallPressure,
+    WallLayer, WallPressure,
 };
 use crate::math::Real;
 use serde::{Deserialize, Serialize};
@@ -155,6 +155,10 @@ pub struct BodySpec {
     /// `velocity_table = [[t, vx, vy], ...]`: prescribed velocity, interpolated in t.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub velocity_table: Vec<[Real; 3]>,
+    /// `wall_layer`: "outline" or "half-spacing", where the wall layer lies; default
+    /// "outline".
+    #[serde(default)]
+    pub wall_layer: WallLayer,
     /// `[[body.sensor]]`: pressure sensors on the sides.
     #[serde(default)]
     pub sensor: Vec<SensorSpec>,
