@@ -488,6 +488,27 @@ fn compare_draws_free_fall_momentum_theory() {
     }
 }
 
+/// The error of `--theory` on a sensor column the run has but its case does not name.
+fn bad_sensor(a: &Path, root: &Path) -> String {
+    let series = fs::read_to_string(a.join("series.csv")).unwrap();
+    let renamed = root.join("renamed");
+    fs::create_dir_all(&renamed).unwrap();
+    for f in ["summary.json", "case.toml"] {
+        fs::copy(a.join(f), renamed.join(f)).unwrap();
+    }
+    fs::write(
+        renamed.join("series.csv"),
+        series.replacen("p_R1", "p_Q", 1),
+    )
+    .unwrap();
+    let opts = CompareOptions {
+        column: Some("p_Q".into()),
+        theory: true,
+        ..Default::default()
+    };
+    plot::compare_chart(&[renamed], &opts).unwrap_err()
+}
+
 #[test]
 fn compare_overlays_runs_reference_and_theory() {
     let root = temp_dir("compare");
@@ -551,6 +572,52 @@ fn compare_overlays_runs_reference_and_theory() {
             assert_eq!(img.pixel(px, py), PALETTE[k], "run {k}, t = {t}");
         }
     }
+
+    // A sensor's column of a wedge at constant velocity: generalized Wagner's pressure at the
+    // sensor, the mean over the outline points within its radius. With the wedge-constant-velocity
+    // preset's case (3.13 m/s; S1 0.05 m up the left side; the run's l0 = 0.01 m), S1 lies at
+    // |x| ≈ 0.0433 m: dry until Wagner's c = kVt passes its nearest point, then at 30 ms within
+    // the spread of the theory over ±1.5 l0 along the side about |x| = 0.0433 m.
+    let cv = mps::io::case::PRESETS
+        .iter()
+        .find(|p| p.name == "wedge-constant-velocity")
+        .unwrap();
+    fs::write(a.join("case.toml"), cv.toml).unwrap();
+    let opts = CompareOptions {
+        out: root.join("s1.png"),
+        column: Some("p_S1".into()),
+        theory: true,
+        window: Some(0.03),
+        ..Default::default()
+    };
+    let chart = plot::compare_chart(std::slice::from_ref(&a), &opts).unwrap();
+    let line = chart.lines.last().unwrap();
+    assert_eq!(line.label, "generalized Wagner at S1");
+    let wedge = mps::post::theory::Wedge::from_case(
+        &mps::io::case::Case::load("wedge-constant-velocity").unwrap(),
+        None,
+    )
+    .unwrap();
+    let (t_end, p_end) = *line.points.last().unwrap();
+    assert!((t_end - 0.03).abs() < 1e-12);
+    let cos = 30f64.to_radians().cos();
+    let at = |d: f64| 1e-3 * wedge.generalized_wagner_pressure(d * cos, 0.03);
+    let (lo, hi) = (
+        at(0.05 + 0.015).min(at(0.05 - 0.015)),
+        at(0.05 + 0.015).max(at(0.05 - 0.015)),
+    );
+    assert!(p_end > lo && p_end < hi, "{p_end} kPa outside {lo}..{hi}");
+    let wets = 0.05 * cos - 0.015 / cos;
+    let dry_until = wets / (wedge.k() * 3.13);
+    assert!(
+        line.points
+            .iter()
+            .filter(|p| p.0 < 0.8 * dry_until)
+            .all(|p| p.1 == 0.0)
+    );
+    let e = bad_sensor(&a, &root);
+    assert!(e.contains("sensor named Q"), "{e}");
+    fs::write(a.join("case.toml"), preset.toml).unwrap();
 
     // Default column for body runs: the downward velocity, after entry.
     let opts = CompareOptions {

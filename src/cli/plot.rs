@@ -31,8 +31,10 @@ pub struct CompareArgs {
     /// CSV to overlay: header row, first column time (s), second the value in plotted units.
     #[arg(long)]
     reference: Option<PathBuf>,
-    /// Overlay theory: Wagner and generalized-Wagner forces (with --column force_y), or the
-    /// free-fall momentum theories of Wagner and von Karman (with the body velocity).
+    /// Overlay theory: Wagner and generalized-Wagner forces (with --column force_y), the
+    /// free-fall momentum theories of Wagner and von Karman (with the body velocity), or
+    /// generalized Wagner's pressure at a sensor (with --column p_<sensor>, a wedge at constant
+    /// velocity).
     #[arg(long)]
     theory: bool,
     /// Show only the first WINDOW seconds (after entry when known).

@@ -1,5 +1,6 @@
 //! Overlaying one column of several runs, with a reference series and theory lines.
 
+use crate::body::{Section, wall_layer};
 use crate::io::case::Case;
 use crate::post::data::{Run, Table};
 use crate::post::plot::{BLACK, Chart, Line, LineStyle, MARKER, Rgb, quantity};
@@ -20,7 +21,9 @@ pub struct CompareOptions {
     /// Overlay theory for the first run's body ([`crate::post::theory`]): for `force_y`, a
     /// wedge's Wagner and generalized Wagner F = C ρ V³ t at its entry velocity, or a circle's
     /// slamming force by Wagner, von Kármán and Campbell & Weynberg; for the body velocity, the
-    /// free-fall momentum theories of Wagner and von Kármán for the first run.
+    /// free-fall momentum theories of Wagner and von Kármán for the first run; for a sensor's
+    /// `p_` column of an untilted wedge at constant velocity, generalized Wagner's pressure
+    /// there.
     pub theory: bool,
     /// Show only the first `window` seconds (after entry when every run has one).
     pub window: Option<f64>,
@@ -70,9 +73,10 @@ pub fn compare_chart(dirs: &[PathBuf], opts: &CompareOptions) -> Result<Chart, S
         None if runs.iter().all(Run::has_body) => ("body_vy".to_string(), -1.0),
         None => ("max_speed".to_string(), 1.0),
     };
-    if opts.theory && column != "force_y" && column != "body_vy" {
+    let sensor_column = column.starts_with("p_");
+    if opts.theory && column != "force_y" && column != "body_vy" && !sensor_column {
         return Err(format!(
-            "--theory draws Wagner forces or free-fall velocities and needs --column force_y or the body velocity (not {column})"
+            "--theory draws Wagner forces, free-fall velocities or a sensor's pressure and needs --column force_y, the body velocity or a sensor's p_ column (not {column})"
         ));
     }
     let from_entry = runs.iter().all(|r| r.t_entry.is_some());
@@ -111,6 +115,11 @@ pub fn compare_chart(dirs: &[PathBuf], opts: &CompareOptions) -> Result<Chart, S
         chart
             .lines
             .extend(free_fall_theory(&runs[0], opts.window, -sign)?);
+    } else if opts.theory && sensor_column {
+        let t_max = opts.window.unwrap_or_else(|| chart_end(&chart));
+        chart
+            .lines
+            .push(sensor_theory(&runs[0], &column, t_max, scale)?);
     } else if opts.theory {
         let t_max = chart
             .lines
@@ -135,6 +144,68 @@ pub fn compare_chart(dirs: &[PathBuf], opts: &CompareOptions) -> Result<Chart, S
         chart.x_range = Some((start.min(w), w.max(start)));
     }
     Ok(chart)
+}
+
+/// The last time of the chart's lines.
+fn chart_end(chart: &Chart) -> f64 {
+    chart
+        .lines
+        .iter()
+        .flat_map(|l| l.points.iter().map(|p| p.0))
+        .fold(0.0f64, f64::max)
+}
+
+/// Generalized Wagner's pressure at a sensor of a wedge entering at a prescribed constant
+/// velocity ([`Wedge::generalized_wagner_pressure`]), averaged as the sensor averages: over the
+/// outline points of the body's wall particles within its radius (`body::Sensor::read`), to
+/// `t_max` after entry, times `scale` (the plotted unit).
+fn sensor_theory(run: &Run, column: &str, t_max: f64, scale: f64) -> Result<Line, String> {
+    let need = |what: &str| format!("--theory for {column} needs {what}");
+    let (case, _) = run_entry(run)?;
+    let wedge = Wedge::at_constant_velocity(&case)
+        .filter(|_| case.body.len() == 1)
+        .ok_or_else(|| need("one untilted wedge at a prescribed constant velocity"))?;
+    let spec = &case.body[0];
+    let name = &column["p_".len()..];
+    let l0 = case.particles.l0;
+    let section = Section::of(spec, l0).map_err(|e| need(&format!("a valid body ({e})")))?;
+    let sensors = section
+        .sensors(spec.shape, &spec.sensor, l0)
+        .map_err(|e| need(&format!("valid sensors ({e})")))?;
+    let sensor = spec
+        .sensor
+        .iter()
+        .zip(&sensors)
+        .find(|(s, _)| s.name == name)
+        .map(|(_, s)| s)
+        .ok_or_else(|| need(&format!("a sensor named {name} in the case")))?;
+    let xs: Vec<f64> = wall_layer(&section.outline, spec.wall_layer.depth(l0), l0)
+        .ok_or_else(|| need("a section with room for its wall layer"))?
+        .iter()
+        .filter(|e| (e.surface - sensor.local).norm() <= sensor.radius)
+        .map(|e| (e.surface - section.keel).x)
+        .collect();
+    if xs.is_empty() {
+        return Err(need("outline points within the sensor's radius"));
+    }
+    let n = 1000;
+    let points = (1..=n)
+        .map(|k| {
+            let t = t_max * k as f64 / n as f64;
+            let p: f64 = xs
+                .iter()
+                .map(|&x| wedge.generalized_wagner_pressure(x, t))
+                .sum::<f64>()
+                / xs.len() as f64;
+            (t, scale * p)
+        })
+        .collect();
+    Ok(Line {
+        label: format!("generalized Wagner at {name}"),
+        points,
+        color: BLACK,
+        style: LineStyle::Dashed,
+    })
 }
 
 /// Wagner's and generalized Wagner's force on a wedge at constant velocity, F = C ρ V³ t, to
