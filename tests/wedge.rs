@@ -346,14 +346,16 @@ fn constant_velocity_entry_against_wagner_theory() {
     let wagner = std::f64::consts::PI.powi(3) / (4.0 * beta.tan().powi(2));
     let gen_wagner = 16.7;
     let karman = std::f64::consts::PI / beta.tan().powi(2);
-    // Wetted half-width at the end: the largest |x − x_keel| of body wall particles under
-    // positive pressure.
-    let p = sim.particles();
+    // Wetted half-width at the end: the largest |x − x_keel| of the outline points of the
+    // body's wall particles under positive pressure.
     let b = &sim.bodies().list[0];
     let keel = b.keel_world();
-    let c = (0..p.len())
-        .filter(|&i| p.body[i] == 0 && p.kind[i] == mps::particles::Kind::Wall && p.p[i] > 0.0)
-        .map(|i| (p.pos[i].x - keel.x).abs())
+    let c = b
+        .elements
+        .iter()
+        .zip(&b.wall_pressure)
+        .filter(|(_, p)| **p > 0.0)
+        .map(|(e, _)| (b.to_world(e.surface).x - keel.x).abs())
         .fold(0.0f64, f64::max);
     let t = sim.time() - te;
     let c_wagner = std::f64::consts::FRAC_PI_2 * v * t / beta.tan();
