@@ -284,10 +284,12 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
         "body.vertices: the section is too thin",
     ),
     (
-        "cylinder-constant-velocity",
-        "radius = 0.1 ",
-        "wall_layer = \"half-spacing\"\nradius = 0.012 ",
-        "body.radius: the section is too thin for its dummy layers (no outline 2.5 l0 inside it)",
+        // 0.024 m thick: room for dummy layers 1 and 2 l0 inside the outline, not for the
+        // half-spacing wall layer's at 1.5 and 2.5 l0.
+        "wedge-tilt0",
+        "shape = \"wedge\"\ndeadrise = 30.0            # deg\nbreadth = 0.5              # m (assumption)\ntilt = 0.0",
+        "shape = \"polygon\"\nvertices = [[0.0, 0.0], [0.5, 0.0], [0.5, 0.024], [0.0, 0.024]]",
+        "body.vertices: the section is too thin for its dummy layers (no outline 2.5 l0 inside it)",
     ),
     (
         "wedge-tilt0",
