@@ -82,7 +82,7 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
     ),
     ("dambreak", "l0 = 0.002 ", "l0 = 0.0 ", "particles.l0"),
     ("dambreak", "l0 = 0.002 ", "l0 = -0.002 ", "particles.l0"),
-    ("dambreak", "dt = 0.0002 ", "dt = -1.0 ", "time.dt"),
+    ("dambreak", "dt = 0.0001 ", "dt = -1.0 ", "time.dt"),
     (
         "dambreak",
         "density = 1000.0",
@@ -92,7 +92,7 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
     ("dambreak", "gamma = 0.01", "gamma = 1.5", "pressure.gamma"),
     ("dambreak", "gamma = 0.01", "gamma = -0.1", "pressure.gamma"),
     ("dambreak", "re = 2.1", "re = 0.5", "particles.re"),
-    ("dambreak", "end = 0.3 ", "end = 0.0001 ", "time.end"),
+    ("dambreak", "end = 0.3 ", "end = 0.00005 ", "time.end"),
     ("dambreak", "x = [0.0, 0.146]", "x = [0.0, 0.9]", "fluid[0]"),
     (
         "dambreak",
@@ -204,7 +204,7 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
         "solver = \"cg-amg\"\ngradient = \"steep\"",
         "pressure.gradient",
     ),
-    ("dambreak", "dt = 0.0002 ", "dt = \"often\" ", "time.dt"),
+    ("dambreak", "dt = 0.0001 ", "dt = \"often\" ", "time.dt"),
     (
         "wedge-tilt0",
         "deadrise = 30.0",

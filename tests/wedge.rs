@@ -325,6 +325,21 @@ fn held_still_water_waits_for_the_falling_body() {
     assert!(closest_body_fluid(sim.particles()) > reach);
 }
 
+/// The force coefficient F/(ρV³t) of a constant-velocity entry at `v`, the mean over the steps
+/// 5–25 ms after entry of the series `rows` of `sim` (the force oscillates from step to step;
+/// the mean over the window's steps is compared).
+fn force_coefficient(sim: &Simulation, rows: &[Vec<f64>], v: f64) -> f64 {
+    let rho = sim.case().physics.density;
+    let te = sim.t_entry().unwrap();
+    let (kf, kt) = (col(sim, "force_y"), col(sim, "t"));
+    let window: Vec<f64> = rows
+        .iter()
+        .filter(|r| r[kt] - te >= 0.005 && r[kt] - te <= 0.025)
+        .map(|r| r[kf] / (rho * v.powi(3) * (r[kt] - te)))
+        .collect();
+    window.iter().sum::<f64>() / window.len() as f64
+}
+
 /// Constant-velocity entry at 3.13 m/s: vertical force per unit width against Wagner and
 /// generalized Wagner over 5–25 ms after entry, and the wetted half-width against
 /// c = (π/2) V t / tan β.
@@ -334,15 +349,7 @@ fn constant_velocity_entry_against_wagner_theory() {
     let (rho, v, beta) = (case.physics.density, 3.13f64, 30f64.to_radians());
     let (sim, rows) = run_after_entry(case, 0.025);
     let te = sim.t_entry().unwrap();
-    let (kf, kt) = (col(&sim, "force_y"), col(&sim, "t"));
-    // Force coefficient F / (ρ V³ t), averaged over 5–25 ms after entry (the MPS force
-    // oscillates from step to step; the mean over 40 steps is compared).
-    let window: Vec<f64> = rows
-        .iter()
-        .filter(|r| r[kt] - te >= 0.005 && r[kt] - te <= 0.025)
-        .map(|r| r[kf] / (rho * v.powi(3) * (r[kt] - te)))
-        .collect();
-    let cf = window.iter().sum::<f64>() / window.len() as f64;
+    let cf = force_coefficient(&sim, &rows, v);
     let wagner = std::f64::consts::PI.powi(3) / (4.0 * beta.tan().powi(2));
     let gen_wagner = 16.7;
     let karman = std::f64::consts::PI / beta.tan().powi(2);
@@ -407,16 +414,8 @@ fn a_wall_layer_inside_the_outline_removes_the_fat_body_force() {
         let case = wedge("wedge-constant-velocity", 0.01, |c| {
             c.body[0].wall_layer = wall
         });
-        let (rho, v) = (case.physics.density, 3.13f64);
         let (sim, rows) = run_after_entry(case, 0.025);
-        let te = sim.t_entry().unwrap();
-        let (kf, kt) = (col(&sim, "force_y"), col(&sim, "t"));
-        let w: Vec<f64> = rows
-            .iter()
-            .filter(|r| r[kt] - te >= 0.005 && r[kt] - te <= 0.025)
-            .map(|r| r[kf] / (rho * v.powi(3) * (r[kt] - te)))
-            .collect();
-        w.iter().sum::<f64>() / w.len() as f64
+        force_coefficient(&sim, &rows, 3.13)
     };
     let (inside, outline) = (cf(WallLayer::HalfSpacing), cf(WallLayer::Outline));
     let gen_wagner = 16.7;
@@ -444,7 +443,6 @@ fn compressibility_smooths_the_force_without_biasing_it() {
         let case = wedge("wedge-constant-velocity", 0.01, |c| {
             c.pressure.sound_speed = sound_speed
         });
-        let (rho, v) = (case.physics.density, 3.13f64);
         let (sim, rows) = run_after_entry(case, 0.025);
         let te = sim.t_entry().unwrap();
         let (kf, kt) = (col(&sim, "force_y"), col(&sim, "t"));
@@ -457,13 +455,8 @@ fn compressibility_smooths_the_force_without_biasing_it() {
             peak: [0.0, 0.025],
         };
         let rough = measure(&t, &f, &w).roughness.unwrap();
-        let window: Vec<f64> = rows
-            .iter()
-            .filter(|r| r[kt] - te >= 0.005 && r[kt] - te <= 0.025)
-            .map(|r| r[kf] / (rho * v.powi(3) * (r[kt] - te)))
-            .collect();
         let u = sim.summary(0.0, 0).max_interior_speed;
-        (rough, window.iter().sum::<f64>() / window.len() as f64, u)
+        (rough, force_coefficient(&sim, &rows, 3.13), u)
     };
     let preset = wedge("wedge-constant-velocity", 0.01, |_| {});
     let c = preset.pressure.sound_speed.unwrap();

@@ -224,7 +224,7 @@ mod tests {
             ("l0 = 0.002", "l0 = -0.01", "particles.l0"),
             ("gamma = 0.01", "gamma = 1.5", "pressure.gamma"),
             ("[pressure]", "[pressure]\nbogus = 1", "bogus"),
-            ("dt = 0.0002", "dt = 0.0", "time.dt"),
+            ("dt = 0.0001", "dt = 0.0", "time.dt"),
             ("front = true", "front = 3", "output.front"),
             ("[pressure]", "[pressure]\nbogus = 1", "pressure.bogus"),
             ("solver = \"cg-amg\"", "solver = \"lu\"", "pressure.solver"),
@@ -233,7 +233,7 @@ mod tests {
                 "[pressure]\ngradient = \"steep\"",
                 "pressure.gradient",
             ),
-            ("dt = 0.0002", "dt = \"often\"", "time.dt"),
+            ("dt = 0.0001", "dt = \"often\"", "time.dt"),
         ];
         for (from, to, key) in cases {
             assert!(base.contains(from), "{from}");
