@@ -195,6 +195,7 @@ pub fn keep_outside_bodies(bodies: &[RigidBody], p: &mut Particles, gap: Real) -
 mod tests {
     use super::*;
     use crate::body::rigid::tests::falling_wedge;
+    use crate::io::case::Dof;
 
     #[test]
     fn the_gap_to_the_fluid_is_measured_to_the_bodys_box() {
@@ -238,5 +239,56 @@ mod tests {
             gaps_to_fluid(&[b], &Particles::default()),
             vec![Real::INFINITY]
         );
+    }
+
+    /// A wedge under water, its wall layer half a spacing inside the outline and tilted, held
+    /// (prescribed at rest) and free (accelerating): with each wall particle at the pressure of
+    /// the field ρ(g − a)·r + P₀ at its place, the force on the outline is the field's,
+    /// −ρ(g − a) A, and its moment about the centre of gravity (r_C − r_G) × that force: the
+    /// field is continued from the wall layer to the outline exactly.
+    #[test]
+    fn the_wall_layers_pressure_continued_to_the_outline_gives_the_outlines_load() {
+        use super::super::geometry::polygon_properties;
+        use super::super::rigid::Motion;
+        let (rho, g, l0) = (1000.0, Vector::new(0.0, -9.8), 0.005);
+        for (motion, a) in [
+            (Motion::Prescribed(vec![(0.0, 0.0, 0.0)]), Vector::ZERO),
+            (Motion::Free(vec![Dof::X, Dof::Y]), Vector::new(0.5, 3.0)),
+        ] {
+            let mut b = falling_wedge();
+            b.theta = 0.3;
+            b.motion = motion;
+            // The last step's force, which sets a free body's acceleration a = g + F/M.
+            b.force = b.mass * (a - g);
+            let mut p = Particles::default();
+            b.add_particles(&mut p, 0, l0, 2, 0.5 * l0);
+            let field = |x: Vector| 1.0e5 + rho * (g - a).dot(x);
+            for i in 0..p.len() {
+                p.p[i] = field(p.pos[i]);
+            }
+            let mut bodies = vec![b];
+            pressure_forces(&mut bodies, &p, rho, g, 1e-4, 0.0);
+            let b = &bodies[0];
+            let (area, centroid, _) = polygon_properties(&b.outline);
+            let f = (-rho * area) * (g - a);
+            let arm = (centroid - b.cog_local).rotated(b.theta);
+            assert!(
+                (b.force - f).norm() < 1e-9 * f.norm(),
+                "{:?} vs {f:?}",
+                b.force
+            );
+            // The moment's integrand is quadratic along an edge, which the trapezoidal rule
+            // integrates to O(Δs²): within a thousandth of |F|·l0.
+            assert!(
+                (b.moment - arm.cross(f)).abs() < 1e-3 * f.norm() * l0,
+                "{} vs {}",
+                b.moment,
+                arm.cross(f)
+            );
+            // The outline's pressure is the field's there, and the wall particles lie inside.
+            for (e, &w) in b.elements.iter().zip(&b.wall_pressure) {
+                assert!((w - field(b.to_world(e.surface))).abs() < 1e-6);
+            }
+        }
     }
 }
