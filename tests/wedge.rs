@@ -746,7 +746,7 @@ fn immersed_body_at_rest_feels_its_buoyancy() {
 /// ([`still_water_scheme`]), feels the weight of the water it displaces below the water's
 /// level, within 2 %, over 0.5–1 s. The level is the one the water takes ([`water_level`]):
 /// the shifted water stretches, and the level rises (by 2.1 mm, 0.21 l0, here); the pressure
-/// follows that level. Against the level of the water as laid out the force reads 4.1 % high
+/// follows that level. Against the level of the water as laid out the force reads 3.9 % high
 /// (docs/validation.md).
 #[test]
 fn floating_body_at_rest_feels_its_buoyancy() {

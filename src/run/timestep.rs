@@ -19,6 +19,23 @@ pub struct StepPolicy {
     surface: Real,
 }
 
+/// The step `dt` shortened to land on the end time, `rest` ahead, without a sliver of a step:
+/// the pressure of a projection step scales with 1/dt where the velocity field is not yet
+/// compatible with a moving wall, and the density term of the source with 1/dt², so what
+/// remains of the run below two steps is split into two equal halves. A rest within a
+/// millionth of dt of one step (the time's accumulated rounding) is one step: halving it would
+/// change the step, and with it the pressure, for nothing (a body held in still water read
+/// 1.7–1.9 times its force in two such half steps).
+fn land_on_end(dt: Real, rest: Real) -> Real {
+    if rest <= dt * (1.0 + 1e-6) {
+        rest
+    } else if rest < 2.0 * dt {
+        0.5 * rest
+    } else {
+        dt
+    }
+}
+
 impl StepPolicy {
     /// The policy of a checked case.
     pub fn new(case: &Case) -> Self {
@@ -71,18 +88,7 @@ impl StepPolicy {
         } else {
             cap
         };
-        // Land on the end time without a sliver of a step: the pressure of a projection step
-        // scales with 1/dt where the velocity field is not yet compatible with a moving wall,
-        // so what remains of the run below two steps is split into two equal halves.
-        let rest = tm.end - t;
-        let dt = if rest <= dt {
-            rest
-        } else if rest < 2.0 * dt {
-            0.5 * rest
-        } else {
-            dt
-        };
-        dt.max(1e-6 * tm.dt_max)
+        land_on_end(dt, tm.end - t).max(1e-6 * tm.dt_max)
     }
 
     /// With `time.dt_max_air` above `dt_max` and every body free and in the air, the longest
@@ -232,4 +238,25 @@ fn wall_touches_fluid(p: &Particles, nb: &Neighbors, i: usize) -> bool {
         && nb.j[nb.range(i)]
             .iter()
             .any(|&j| p.kind[j as usize] == Kind::Fluid)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::land_on_end;
+
+    #[test]
+    fn the_end_is_met_in_whole_or_halved_steps_and_rounding_is_one_step() {
+        assert_eq!(land_on_end(0.5, 3.0), 0.5);
+        assert_eq!(land_on_end(0.5, 0.75), 0.375);
+        assert_eq!(land_on_end(0.5, 0.3), 0.3);
+        // What 2000 steps of 0.0005 s leave before t = 1 s: one step, not two halves.
+        let mut t = 0.0;
+        for _ in 0..1999 {
+            t += 0.0005;
+        }
+        let rest = 1.0 - t;
+        assert!(rest > 0.0005, "{rest}");
+        assert_eq!(land_on_end(0.0005, rest), rest);
+        assert_eq!(land_on_end(0.0005, 0.0005 * 1.01), 0.5 * 0.0005 * 1.01);
+    }
 }
