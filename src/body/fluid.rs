@@ -15,14 +15,15 @@
 //! on the body's surface. On the outline, s_j = r_j and P(s_j) = P_j to the bit.
 //!
 //! **Force** (documented choice): the pressure integrated over the outline,
-//! F = −Σ_j P(s_j) n_j Δs_j, with n_j the outward normal
-//! of the outline there and Δs_j the length of outline the particle stands for; a corner stands
-//! for half of each of its edges, n_j Δs_j = ½(Δs n + Δs' n'), so that the sum is the
-//! trapezoidal rule on every edge and a hydrostatic pressure gives exactly the buoyancy of the
-//! outline (see [`super::geometry::wall_elements`]); the moment about the centre of gravity is
-//! M_G = Σ_j (s_j − r_G) × (−P(s_j) n_j Δs_j). The pairwise reaction of eq. (3) is not used: with the
-//! default local-minimum gradient (see `step`) a uniform pressure exerts no pair force, so the
-//! pairs carry only pressure differences and not the P·n·ds load on the wall.
+//! F = −Σ_j P(s_j) n_j Δs_j, with n_j the outward normal of the outline there and Δs_j the
+//! length of outline the particle stands for: half the gaps to its neighbours along its edge,
+//! and at a corner the halves of its end gaps on both edges, n_j Δs_j = ½(h n + h′ n′). The sum
+//! is then the trapezoidal rule on every edge, and a hydrostatic pressure gives exactly the
+//! buoyancy of the outline (see [`super::geometry::wall_elements`]). The moment about the
+//! centre of gravity is M_G = Σ_j (s_j − r_G) × (−P(s_j) n_j Δs_j). The pairwise reaction of
+//! eq. (3) is not used: with the default local-minimum gradient (see `step`) a uniform pressure
+//! exerts no pair force, so the pairs carry only pressure differences and not the P·n·ds load
+//! on the wall.
 
 use super::geometry::{inside, nearest_on_outline};
 use super::rigid::RigidBody;
