@@ -113,7 +113,7 @@ pub fn pressure_forces(
             continue;
         }
         let b = &mut bodies[k as usize];
-        let e = (p.id[i] - b.first_id) as usize;
+        let e = b.element_of(p.id[i]);
         let el = b.elements[e];
         let s = b.to_world(el.surface);
         let shift = s - p.pos[i];

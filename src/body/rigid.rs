@@ -4,7 +4,7 @@
 //! I dω/dt = M_G, each only for the degrees of freedom listed in `dofs`; the others stay fixed.
 //! `prescribed` motion follows a given velocity.
 
-use super::geometry::{lay_outline, offset_inward, wall_layer};
+use super::geometry::{WallPoint, lay_outline, offset_inward, wall_layer};
 use super::sensors::Sensor;
 use crate::io::case::Dof;
 use crate::math::{Real, Vector};
@@ -22,18 +22,6 @@ pub enum Motion {
     Free(Vec<Dof>),
     /// Prescribed velocity: a table of (t, vx, vy), linearly interpolated (one row: constant).
     Prescribed(Vec<(Real, Real, Real)>),
-}
-
-/// The piece of outline a wall particle stands for, in the body frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct WallElement {
-    /// Outward normal of the outline there.
-    pub normal: Vector,
-    /// Length of outline (m).
-    pub ds: Real,
-    /// The outline point the particle stands for (m): the particle itself when the wall layer
-    /// lies on the outline.
-    pub surface: Vector,
 }
 
 /// A rigid body: its outline, mass properties, state and sensors.
@@ -66,7 +54,7 @@ pub struct RigidBody {
     /// Last hydrodynamic moment about the centre of gravity (N·m/m).
     pub moment: Real,
     /// The piece of outline of each wall particle, in creation order.
-    pub elements: Vec<WallElement>,
+    pub elements: Vec<WallPoint>,
     /// The pressure on the outline at each element, from the last pressure solve (Pa); see
     /// [`super::fluid`].
     pub wall_pressure: Vec<Real>,
@@ -75,6 +63,12 @@ pub struct RigidBody {
 }
 
 impl RigidBody {
+    /// The index in `elements` (and `wall_pressure`) of the wall particle of stable id `id`.
+    #[inline]
+    pub fn element_of(&self, id: u32) -> usize {
+        (id - self.first_id) as usize
+    }
+
     /// Body-frame → world position.
     #[inline]
     pub fn to_world(&self, local: Vector) -> Vector {
@@ -203,16 +197,8 @@ impl RigidBody {
         depth: Real,
     ) {
         // A checked case's section has room for its layers (`Case::check`).
-        let elements = wall_layer(&self.outline, depth, l0).expect("a checked section");
+        self.elements = wall_layer(&self.outline, depth, l0).expect("a checked section");
         self.first_id = p.len() as u32;
-        self.elements = elements
-            .iter()
-            .map(|e| WallElement {
-                normal: e.normal,
-                ds: e.ds,
-                surface: e.surface,
-            })
-            .collect();
         self.wall_pressure = vec![0.0; self.elements.len()];
         let add = |pts: Vec<Vector>, kind: Kind, p: &mut Particles| {
             for q in pts {
@@ -222,7 +208,8 @@ impl RigidBody {
                 p.vel[i] = self.velocity_at(q);
             }
         };
-        add(elements.iter().map(|e| e.wall).collect(), Kind::Wall, p);
+        let wall = self.elements.iter().map(|e| e.wall).collect();
+        add(wall, Kind::Wall, p);
         for k in 1..=layers {
             match offset_inward(&self.outline, depth + k as Real * l0) {
                 Some(poly) => add(lay_outline(&poly, l0), Kind::Dummy, p),

@@ -25,7 +25,7 @@ impl Sensor {
             if p.body[i] != id || p.kind[i] != Kind::Wall {
                 continue;
             }
-            let e = (p.id[i] - body.first_id) as usize;
+            let e = body.element_of(p.id[i]);
             if (body.to_world(body.elements[e].surface) - at).norm() <= self.radius {
                 sum += body.wall_pressure[e];
                 n += 1;

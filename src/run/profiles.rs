@@ -77,7 +77,7 @@ impl Simulation {
             let points = (0..p.len())
                 .filter(|&i| p.body[i] == 0 && p.kind[i] == Kind::Wall)
                 .map(|i| {
-                    let e = (p.id[i] - b.first_id) as usize;
+                    let e = b.element_of(p.id[i]);
                     let q = b.elements[e].surface - b.keel;
                     [q.x, q.y, b.wall_pressure[e]]
                 })
