@@ -64,6 +64,24 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
     ),
     (
         "dambreak",
+        "front = true",
+        "front = true\npressure_map = [0.0, 0.01]",
+        "output.pressure_map",
+    ),
+    (
+        "wedge-constant-velocity",
+        "profiles = [0.010, 0.015, 0.020]",
+        "profiles = [0.010, 0.015, 0.020]\npressure_map = [0.02, 0.01]",
+        "output.pressure_map",
+    ),
+    (
+        "wedge-constant-velocity",
+        "profiles = [0.010, 0.015, 0.020]",
+        "profiles = [0.010, 0.015, 0.020]\npressure_map = [0.01]",
+        "output.pressure_map",
+    ),
+    (
+        "dambreak",
         "[pressure]",
         "[shifting]\ncoefficient = 0.5\n\n[pressure]",
         "shifting.coefficient",

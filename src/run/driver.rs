@@ -147,6 +147,11 @@ impl Simulation {
             let csv = super::profiles::csv(&self.records.profiles);
             write_atomic(&out.join("profiles.csv"), csv.as_bytes()).map_err(io)?;
         }
+        if !self.records.pressure_map.is_empty() {
+            let places = super::pressure_map::element_places(&self.bodies.list[0]);
+            let csv = super::pressure_map::csv(&places, &self.records.pressure_map);
+            write_atomic(&out.join("pressure_map.csv"), csv.as_bytes()).map_err(io)?;
+        }
         let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
         write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(io)?;
         result.map(|_| summary)

@@ -9,6 +9,7 @@
 //!   for the rows of `series.csv` and `progress` for the progress bar;
 //! - `summary`: `summary.json`, with `loads` for the smoothness of the load series;
 //! - [`profiles`]: the pressure along the body at chosen times after entry;
+//! - [`pressure_map`]: the pressure along the body at every step of a window after entry;
 //! - [`state`] and [`checkpoint`]: the state and its file.
 
 pub mod bench;
@@ -16,6 +17,7 @@ pub mod checkpoint;
 mod driver;
 mod health;
 pub mod loads;
+pub mod pressure_map;
 pub mod profiles;
 mod progress;
 mod series;

@@ -211,6 +211,7 @@ impl Simulation {
             );
             self.record_body(keel_before, dt);
             self.record_profiles();
+            self.record_pressure_map();
         }
         let r = &mut self.records;
         if st.ppe_converged {

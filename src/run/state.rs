@@ -92,6 +92,9 @@ pub struct Records {
     pub max_interior_speed: Real,
     /// The pressure profiles along the body taken so far (`output.profiles`).
     pub profiles: Vec<super::profiles::Profile>,
+    /// The outline pressure of each step of the `output.pressure_map` window so far.
+    #[serde(default)]
+    pub pressure_map: Vec<super::pressure_map::MapStep>,
 }
 
 impl Records {

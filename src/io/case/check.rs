@@ -265,7 +265,8 @@ impl Case {
     }
 
     /// `[[output.probe]]`: column names, positive radii and finite positions; `output.profiles`:
-    /// increasing non-negative times, with a body.
+    /// increasing non-negative times, with a body; `output.pressure_map`: a window after entry,
+    /// with a body.
     fn check_output(&self) -> Result<(), String> {
         let pr = &self.output.profiles;
         if !pr.is_empty() && self.body.is_empty() {
@@ -286,6 +287,16 @@ impl Case {
         }
         if pr.windows(2).any(|w| w[1] <= w[0]) {
             return Err("output.profiles must be increasing".into());
+        }
+        if let Some([a, b]) = self.output.pressure_map {
+            if self.body.is_empty() {
+                return Err("output.pressure_map needs a [body]".into());
+            }
+            if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) {
+                return Err(format!(
+                    "output.pressure_map must be [start, end] in s after entry with 0 <= start < end (got [{a}, {b}])"
+                ));
+            }
         }
         for (k, pr) in self.output.probe.iter().enumerate() {
             column_name(&format!("output.probe[{k}].name"), &pr.name)?;

@@ -481,6 +481,10 @@ pub struct OutputSpec {
     /// `profiles`: times after the body's entry (s, increasing) at which the pressure along
     /// the body is written to `profiles.csv` (see `run::profiles`); default none.
     pub profiles: Vec<Real>,
+    /// `pressure_map`: a window `[start, end]` of times after the body's entry (s) over which
+    /// the pressure on the first body's outline is written at every step to
+    /// `pressure_map.csv` (see `run::pressure_map`); default none.
+    pub pressure_map: Option<[Real; 2]>,
 }
 
 impl Default for OutputSpec {
@@ -490,6 +494,7 @@ impl Default for OutputSpec {
             front: false,
             probe: Vec::new(),
             profiles: Vec::new(),
+            pressure_map: None,
         }
     }
 }

@@ -2,6 +2,7 @@
 
 use super::Image;
 use super::chart::{Chart, Marker};
+use super::map::PressureMap;
 use super::profiles::profile_chart;
 use super::scale::{Axes, Scale};
 use super::snapshot::{SNAPSHOT_WIDTH, Snapshot};
@@ -42,6 +43,8 @@ pub enum Figure {
     Chart(Chart),
     /// A particle snapshot.
     Snapshot(Snapshot),
+    /// A pressure map along a body.
+    Map(PressureMap),
 }
 
 impl Figure {
@@ -50,6 +53,7 @@ impl Figure {
         match self {
             Figure::Chart(c) => c.render(),
             Figure::Snapshot(s) => s.render(),
+            Figure::Map(m) => m.render(),
         }
     }
 
@@ -58,6 +62,7 @@ impl Figure {
         match self {
             Figure::Chart(c) => c.axes(),
             Figure::Snapshot(s) => s.axes(),
+            Figure::Map(m) => m.axes(),
         }
     }
 
@@ -66,6 +71,7 @@ impl Figure {
         match self {
             Figure::Chart(c) => (c.width, c.height),
             Figure::Snapshot(s) => s.size(),
+            Figure::Map(m) => m.size(),
         }
     }
 }
@@ -356,6 +362,9 @@ pub fn run_figures(dir: &Path, opts: &PlotOptions) -> Result<Vec<(String, Figure
     if let Some(c) = profile_chart(&run)? {
         figs.push(("pressure_profiles.png".into(), Figure::Chart(c)));
     }
+    if let Some(m) = PressureMap::of_run(&run)? {
+        figs.push(("pressure_map.png".into(), Figure::Map(m)));
+    }
     for (n, s) in run_snapshots(&run, opts)? {
         figs.push((n, Figure::Snapshot(s)));
     }
@@ -398,7 +407,8 @@ fn clear_old_plots(plots: &Path) -> Result<(), String> {
 ///
 /// For a body: `velocity.png` (−body_vy against t, entry marked), `velocity_entry.png` (the
 /// first 0.035 s after entry), `pressure_<sensor>.png` (kPa after entry), `force_y.png` (N/m
-/// after entry), `ppe_iterations.png` and `snapshot_05ms.png` … `snapshot_20ms.png`. Without
+/// after entry), `ppe_iterations.png`, `pressure_profiles.png` and `pressure_map.png` where the
+/// run wrote their data, and `snapshot_05ms.png` … `snapshot_20ms.png`. Without
 /// one: `max_speed.png`, `kinetic_energy.png`, `pressure_<probe>.png`, `ppe_iterations.png`
 /// and `snapshot_final.png`. Fails, naming the file, when `series.csv` is missing.
 pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
@@ -419,6 +429,11 @@ pub fn plot_run_with(dir: &Path, opts: &PlotOptions) -> Result<Vec<PathBuf>, Str
     for (name, chart) in charts {
         let path = plots.join(name);
         chart.render().save(&path)?;
+        written.push(path);
+    }
+    if let Some(m) = PressureMap::of_run(&run)? {
+        let path = plots.join("pressure_map.png");
+        m.render().save(&path)?;
         written.push(path);
     }
     let shots = run_snapshots(&run, opts)

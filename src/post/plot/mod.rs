@@ -1,6 +1,7 @@
 //! Raster figures of runs, drawn with plotters into an RGB buffer and encoded by the `png`
 //! crate: line [`Chart`]s (linear or logarithmic axes, theory and reference overlays, legend,
-//! markers) and particle [`Snapshot`]s coloured by pressure with a colour bar. Text is set in
+//! markers), particle [`Snapshot`]s coloured by pressure with a colour bar, and the
+//! [`PressureMap`] of a body's outline over time. Text is set in
 //! DejaVu Sans, shipped in `assets/fonts/` (its licence beside it) and compiled in, so no
 //! system font library is needed.
 //!
@@ -10,6 +11,7 @@
 
 mod chart;
 mod figures;
+mod map;
 mod profiles;
 mod scale;
 mod snapshot;
@@ -20,6 +22,7 @@ pub use chart::{CHART_HEIGHT, CHART_WIDTH, Chart, LINE_WIDTH, Line, LineStyle, M
 pub use figures::{
     Figure, PlotOptions, plot_run, plot_run_with, quantity, run_charts, run_figures, run_snapshots,
 };
+pub use map::PressureMap;
 pub use scale::{Axes, Axis, Rect, Scale, format_tick, log_mantissas};
 pub use snapshot::{SNAPSHOT_WIDTH, Snapshot};
 

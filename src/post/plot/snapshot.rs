@@ -220,42 +220,51 @@ impl Snapshot {
 
     /// The colour bar right of the plot area, labelled in kPa.
     fn draw_colorbar<'a>(&self, root: &Area<'a>) -> Result<(), DrawError<'a>> {
-        let bar = self.colorbar();
-        let rows = (bar.height() - 1).max(1) as f64;
-        for y in bar.y0..bar.y1 {
-            let t = (bar.y1 - 1 - y) as f64 / rows;
-            root.draw(&Rectangle::new(
-                [(bar.x0 as i32, y as i32), (bar.x1 as i32, y as i32 + 1)],
-                RGBColor::from(colormap(t)).filled(),
-            ))?;
-        }
-        frame(root, &bar)?;
-        let (lo, hi) = (self.pressure.0 * 1e-3, self.pressure.1 * 1e-3);
-        let s = Scale::fixed(lo, hi, 6);
-        let black = ShapeStyle::from(RGBColor::from(BLACK)).stroke_width(1);
-        let mut widest = 0;
-        for v in s.ticks() {
-            let y = ((bar.y1 - 1) as f64 - s.fraction(v) * rows).round() as i32;
-            let x = bar.x1 as i32 + 1;
-            root.draw(&plotters::element::PathElement::new(
-                vec![(x, y), (x + TICK_LEN as i32 - 1, y)],
-                black,
-            ))?;
-            let label = s.label(v);
-            widest = widest.max(text_width(&label, TEXT_SIZE));
-            root.draw(&Text::new(
-                label,
-                (x + TICK_LEN as i32 + 6, y),
-                text_style(TEXT_SIZE, BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
-            ))?;
-        }
-        let x = bar.x1 + 1 + TICK_LEN + 6 + widest.max(24) + 8 + 10;
-        root.draw(&Text::new(
-            "p (kPa)",
-            (x as i32, ((bar.y0 + bar.y1) / 2) as i32),
-            text_style(TEXT_SIZE, BLACK)
-                .transform(FontTransform::Rotate270)
-                .pos(Pos::new(HPos::Center, VPos::Center)),
-        ))
+        draw_colorbar(root, self.colorbar(), self.pressure)
     }
+}
+
+/// A pressure colour bar in `bar`, from `pressure.0` at its bottom row to `pressure.1` at its
+/// top (Pa), with ticks and labels in kPa right of it.
+pub(super) fn draw_colorbar<'a>(
+    root: &Area<'a>,
+    bar: Rect,
+    pressure: (f64, f64),
+) -> Result<(), DrawError<'a>> {
+    let rows = (bar.height() - 1).max(1) as f64;
+    for y in bar.y0..bar.y1 {
+        let t = (bar.y1 - 1 - y) as f64 / rows;
+        root.draw(&Rectangle::new(
+            [(bar.x0 as i32, y as i32), (bar.x1 as i32, y as i32 + 1)],
+            RGBColor::from(colormap(t)).filled(),
+        ))?;
+    }
+    frame(root, &bar)?;
+    let (lo, hi) = (pressure.0 * 1e-3, pressure.1 * 1e-3);
+    let s = Scale::fixed(lo, hi, 6);
+    let black = ShapeStyle::from(RGBColor::from(BLACK)).stroke_width(1);
+    let mut widest = 0;
+    for v in s.ticks() {
+        let y = ((bar.y1 - 1) as f64 - s.fraction(v) * rows).round() as i32;
+        let x = bar.x1 as i32 + 1;
+        root.draw(&plotters::element::PathElement::new(
+            vec![(x, y), (x + TICK_LEN as i32 - 1, y)],
+            black,
+        ))?;
+        let label = s.label(v);
+        widest = widest.max(text_width(&label, TEXT_SIZE));
+        root.draw(&Text::new(
+            label,
+            (x + TICK_LEN as i32 + 6, y),
+            text_style(TEXT_SIZE, BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
+        ))?;
+    }
+    let x = bar.x1 + 1 + TICK_LEN + 6 + widest.max(24) + 8 + 10;
+    root.draw(&Text::new(
+        "p (kPa)",
+        (x as i32, ((bar.y0 + bar.y1) / 2) as i32),
+        text_style(TEXT_SIZE, BLACK)
+            .transform(FontTransform::Rotate270)
+            .pos(Pos::new(HPos::Center, VPos::Center)),
+    ))
 }
