@@ -5,6 +5,10 @@ use super::Simulation;
 use crate::math::{Real, Vector};
 use crate::particles::Kind;
 
+/// `front_x` is the x of the fluid particle of this rank from the front (the third-largest x)
+/// plus l0/2: one or two particles thrown ahead of a surge do not move it.
+pub const FRONT_RANK: usize = 3;
+
 /// The `series.csv` columns every run has, in order. `max_density` is the largest number
 /// density of a fluid particle over n⁰, at the step's predicted positions r* where the pressure
 /// solve reads it: how far the fluid is compressed.
@@ -80,7 +84,9 @@ impl Simulation {
         let m = self.case.physics.density * l0 * l0;
         let (w, _) = (self.case.tank.width, self.case.tank.height);
         let mut n_fluid = 0usize;
-        let (mut vmax, mut ke, mut front, mut escaped) = (0.0f64, 0.0, Real::MIN, 0usize);
+        let (mut vmax, mut ke, mut escaped) = (0.0f64, 0.0, 0usize);
+        // The FRONT_RANK largest fluid x so far, largest first.
+        let mut front = [Real::MIN; FRONT_RANK];
         let mut nmax = 0.0f64;
         for i in 0..p.len() {
             if p.kind[i] != Kind::Fluid {
@@ -90,7 +96,12 @@ impl Simulation {
             let u2 = p.vel[i].norm2();
             vmax = vmax.max(u2);
             ke += 0.5 * m * u2;
-            front = front.max(p.pos[i].x);
+            let x = p.pos[i].x;
+            if x > front[FRONT_RANK - 1] {
+                let k = front.iter().position(|&f| x > f).unwrap_or(FRONT_RANK - 1);
+                front.copy_within(k..FRONT_RANK - 1, k + 1);
+                front[k] = x;
+            }
             nmax = nmax.max(p.n[i]);
             let x = p.pos[i];
             if x.x < -0.5 * l0 || x.x > w + 0.5 * l0 || x.y < -0.5 * l0 {
@@ -110,7 +121,8 @@ impl Simulation {
             nmax / self.stepper.reference.n0,
         ];
         if self.case.output.front {
-            r.push(front + 0.5 * l0);
+            let known = front.iter().rposition(|&f| f > Real::MIN).unwrap_or(0);
+            r.push(front[known.min(FRONT_RANK - 1)] + 0.5 * l0);
         }
         let mut first_sensor = 0;
         for b in &self.bodies.list {

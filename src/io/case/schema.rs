@@ -473,7 +473,7 @@ impl Default for NeighborSpec {
 pub struct OutputSpec {
     /// `frames`: write a `.vtu` frame every `time.output_interval`; default true.
     pub frames: bool,
-    /// `front`: add the column `front_x`, the surge front (largest x of a fluid particle
+    /// `front`: add the column `front_x`, the surge front (third-largest x of a fluid particle
     /// centre plus l0/2), for dam breaks; default false.
     pub front: bool,
     /// `[[output.probe]]`: pressure probes, one `p_<name>` column each.
