@@ -5,7 +5,9 @@ use super::{
     Area, BLACK, DrawError, GRID, Image, MARKER, PALETTE, Rgb, TEXT_SIZE, TITLE_SIZE, WHITE,
     text_style, text_width,
 };
-use plotters::chart::{ChartBuilder, LabelAreaPosition, SeriesLabelPosition};
+use plotters::backend::BitMapBackend;
+use plotters::chart::{ChartBuilder, ChartContext, LabelAreaPosition, SeriesLabelPosition};
+use plotters::coord::cartesian::Cartesian2d;
 use plotters::element::{
     Circle, DashedPathElement, EmptyElement, MultiLineText, PathElement, Rectangle, Text,
 };
@@ -229,15 +231,7 @@ impl Chart {
     fn draw<'a>(&self, root: &Area<'a>) -> Result<(), DrawError<'a>> {
         let axes = self.axes();
         let a = axes.area;
-        let mut chart = ChartBuilder::on(root)
-            .margin_top(a.y0 as u32)
-            .margin_right((self.width as i64 - a.x1).max(0) as u32)
-            .set_label_area_size(LabelAreaPosition::Left, a.x0 as u32)
-            .set_label_area_size(
-                LabelAreaPosition::Bottom,
-                (self.height as i64 - a.y1).max(0) as u32,
-            )
-            .build_cartesian_2d(Axis(axes.x), Axis(axes.y))?;
+        let mut chart = chart_on(root, &axes, self.width, self.height)?;
         let (xs, ys) = (axes.x, axes.y);
         let x_fmt = move |v: &f64| xs.label(*v);
         let y_fmt = move |v: &f64| ys.label(*v);
@@ -415,6 +409,48 @@ impl Chart {
 }
 
 /// The one-pixel black frame around the plot area `a`.
+/// The plotters chart of `axes` on `root`, an image `width` × `height` pixels: its plot area
+/// placed by the margins around `axes.area`.
+pub(super) fn chart_on<'a>(
+    root: &Area<'a>,
+    axes: &Axes,
+    width: usize,
+    height: usize,
+) -> Result<PlotChart<'a>, DrawError<'a>> {
+    let a = axes.area;
+    ChartBuilder::on(root)
+        .margin_top(a.y0 as u32)
+        .margin_right((width as i64 - a.x1).max(0) as u32)
+        .set_label_area_size(LabelAreaPosition::Left, a.x0 as u32)
+        .set_label_area_size(
+            LabelAreaPosition::Bottom,
+            (height as i64 - a.y1).max(0) as u32,
+        )
+        .build_cartesian_2d(Axis(axes.x), Axis(axes.y))
+}
+
+/// A chart as [`chart_on`] builds it.
+pub(super) type PlotChart<'a> = ChartContext<'a, BitMapBackend<'a>, Cartesian2d<Axis, Axis>>;
+
+/// The axes of `chart` with their ticks and labels, without grid lines.
+pub(super) fn draw_plain_axes<'a>(
+    chart: &mut PlotChart<'a>,
+    axes: &Axes,
+) -> Result<(), DrawError<'a>> {
+    let (xs, ys) = (axes.x, axes.y);
+    let x_fmt = move |v: &f64| xs.label(*v);
+    let y_fmt = move |v: &f64| ys.label(*v);
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .axis_style(RGBColor::from(BLACK))
+        .set_all_tick_mark_size(TICK_LEN as u32)
+        .label_style(text_style(TEXT_SIZE, BLACK))
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
+        .draw()
+}
+
 pub(super) fn frame<'a>(root: &Area<'a>, a: &Rect) -> Result<(), DrawError<'a>> {
     root.draw(&Rectangle::new(
         [

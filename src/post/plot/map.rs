@@ -2,12 +2,13 @@
 //! body's outline against time after entry and arc length from the keel, one cell per step and
 //! wall element, coloured by pressure.
 
-use super::chart::{BOTTOM_MARGIN, axis_labels, fitting_size, frame, left_margin};
-use super::scale::{Axes, Axis, Rect, Scale};
+use super::chart::{
+    BOTTOM_MARGIN, axis_labels, chart_on, draw_plain_axes, fitting_size, frame, left_margin,
+};
+use super::scale::{Axes, Rect, Scale};
 use super::snapshot::draw_colorbar;
 use super::{Area, BLACK, DrawError, Image, TEXT_SIZE, WHITE, colormap, text_style};
 use crate::post::data::{Run, Table};
-use plotters::chart::{ChartBuilder, LabelAreaPosition};
 use plotters::element::{Rectangle, Text};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{Color, RGBColor};
@@ -146,24 +147,8 @@ impl PressureMap {
                 root.draw(&Rectangle::new([(x0, y0), (x1, y1)], color.filled()))?;
             }
         }
-        let mut chart = ChartBuilder::on(root)
-            .margin_top(a.y0 as u32)
-            .margin_right((WIDTH as i64 - a.x1).max(0) as u32)
-            .set_label_area_size(LabelAreaPosition::Left, a.x0 as u32)
-            .set_label_area_size(LabelAreaPosition::Bottom, (HEIGHT as i64 - a.y1) as u32)
-            .build_cartesian_2d(Axis(axes.x), Axis(axes.y))?;
-        let (xs, ys) = (axes.x, axes.y);
-        let x_fmt = move |v: &f64| xs.label(*v);
-        let y_fmt = move |v: &f64| ys.label(*v);
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .axis_style(RGBColor::from(BLACK))
-            .set_all_tick_mark_size(6)
-            .label_style(text_style(TEXT_SIZE, BLACK))
-            .x_label_formatter(&x_fmt)
-            .y_label_formatter(&y_fmt)
-            .draw()?;
+        let mut chart = chart_on(root, &axes, WIDTH, HEIGHT)?;
+        draw_plain_axes(&mut chart, &axes)?;
         frame(root, &a)?;
         axis_labels(
             root,

@@ -1,14 +1,15 @@
 //! Particle snapshots: the particles of one frame in a region, coloured by pressure, with a
 //! colour bar and a key of the other particle colours.
 
-use super::chart::{BOTTOM_MARGIN, axis_labels, fitting_size, frame, left_margin};
-use super::scale::{Axes, Axis, Rect, Scale};
+use super::chart::{
+    BOTTOM_MARGIN, axis_labels, chart_on, draw_plain_axes, fitting_size, frame, left_margin,
+};
+use super::scale::{Axes, Rect, Scale};
 use super::{
     Area, BLACK, BODY_DUMMY, DrawError, GREY, Image, Rgb, TANK, TEXT_SIZE, WHITE, colormap,
     text_style, text_width,
 };
 use crate::post::data::{Cloud, Region};
-use plotters::chart::{ChartBuilder, LabelAreaPosition};
 use plotters::element::{Circle, Rectangle, Text};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{Color, FontTransform, RGBColor, ShapeStyle};
@@ -140,12 +141,7 @@ impl Snapshot {
     fn draw<'a>(&self, root: &Area<'a>) -> Result<(), DrawError<'a>> {
         let (axes, height) = self.layout();
         let a = axes.area;
-        let mut chart = ChartBuilder::on(root)
-            .margin_top(a.y0 as u32)
-            .margin_right((self.width as i64 - a.x1).max(0) as u32)
-            .set_label_area_size(LabelAreaPosition::Left, a.x0 as u32)
-            .set_label_area_size(LabelAreaPosition::Bottom, (height as i64 - a.y1) as u32)
-            .build_cartesian_2d(Axis(axes.x), Axis(axes.y))?;
+        let mut chart = chart_on(root, &axes, self.width, height)?;
         let r = self.radius_px();
         for layer in 0..4 {
             let c = &self.cloud;
@@ -167,18 +163,7 @@ impl Snapshot {
         ] {
             root.draw(&Rectangle::new([p, q], RGBColor::from(WHITE).filled()))?;
         }
-        let (xs, ys) = (axes.x, axes.y);
-        let x_fmt = move |v: &f64| xs.label(*v);
-        let y_fmt = move |v: &f64| ys.label(*v);
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .axis_style(RGBColor::from(BLACK))
-            .set_all_tick_mark_size(TICK_LEN as u32)
-            .label_style(text_style(TEXT_SIZE, BLACK))
-            .x_label_formatter(&x_fmt)
-            .y_label_formatter(&y_fmt)
-            .draw()?;
+        draw_plain_axes(&mut chart, &axes)?;
         frame(root, &a)?;
         axis_labels(root, &a, "x (m)", "y (m)")?;
         self.draw_colorbar(root)?;
