@@ -353,8 +353,8 @@ const REFUSALS: &[(&str, &str, &str, &str)] = &[
     ),
     (
         "cylinder-constant-velocity",
-        "[body]",
-        "[output]\nprofiles = [0.01]\n\n[body]",
+        "[output]",
+        "[output]\nprofiles = [0.01]",
         "output.profiles draws the pressure along a wedge",
     ),
 ];
