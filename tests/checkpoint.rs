@@ -62,7 +62,8 @@ fn round_trip_and_truncation() {
 }
 
 /// A run resumed from a checkpoint inside the load windows reports the same `loads` in
-/// `summary.json` as the uninterrupted run, with the same `series.csv`.
+/// `summary.json` as the uninterrupted run, with the same `series.csv`, `profiles.csv` and
+/// `pressure_map.csv`.
 #[test]
 fn a_resumed_run_reports_the_same_loads() {
     let case = || {
@@ -100,6 +101,11 @@ fn a_resumed_run_reports_the_same_loads() {
     let read =
         |name: &str, file: &str| std::fs::read_to_string(root.join(name).join(file)).unwrap();
     assert_eq!(read("whole", "series.csv"), read("resumed", "series.csv"));
+    // The outline pressures, taken before and after the checkpoint, are the same too.
+    for file in ["profiles.csv", "pressure_map.csv"] {
+        assert_eq!(read("whole", file), read("resumed", file), "{file}");
+    }
+    assert!(read("whole", "pressure_map.csv").lines().count() > 100);
     let loads = |name: &str| {
         let v: serde_json::Value = serde_json::from_str(&read(name, "summary.json")).unwrap();
         v["loads"].clone()

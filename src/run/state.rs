@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 /// The format version of [`State`]. Formats 1 and 2 were the hand-coded checkpoints of
 /// earlier versions.
-pub const VERSION: u32 = 4;
+pub const VERSION: u32 = 5;
 
 /// Everything of a simulation that changes as it runs, with its case.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -93,7 +93,6 @@ pub struct Records {
     /// The pressure profiles along the body taken so far (`output.profiles`).
     pub profiles: Vec<super::profiles::Profile>,
     /// The outline pressure of each step of the `output.pressure_map` window so far.
-    #[serde(default)]
     pub pressure_map: Vec<super::pressure_map::MapStep>,
 }
 
