@@ -63,6 +63,25 @@ pub struct RigidBody {
 }
 
 impl RigidBody {
+    /// The reading of `sensor` of this body, index `id`: the mean pressure on the outline over
+    /// the points of its wall elements within the sensor's radius of the sensor's place (0 when
+    /// there are none), taken in particle order.
+    pub fn sensor_reading(&self, sensor: &Sensor, p: &Particles, id: u32) -> Real {
+        let at = self.to_world(sensor.local);
+        let (mut sum, mut n) = (0.0, 0usize);
+        for i in 0..p.len() {
+            if p.body[i] != id || p.kind[i] != Kind::Wall {
+                continue;
+            }
+            let e = self.element_of(p.id[i]);
+            if (self.to_world(self.elements[e].surface) - at).norm() <= sensor.radius {
+                sum += self.wall_pressure[e];
+                n += 1;
+            }
+        }
+        if n > 0 { sum / n as Real } else { 0.0 }
+    }
+
     /// The index in `elements` (and `wall_pressure`) of the wall particle of stable id `id`.
     #[inline]
     pub fn element_of(&self, id: u32) -> usize {

@@ -157,8 +157,9 @@ fn chart_end(chart: &Chart) -> f64 {
 
 /// Generalized Wagner's pressure at a sensor of a wedge entering at a prescribed constant
 /// velocity ([`Wedge::generalized_wagner_pressure`]), averaged as the sensor averages: over the
-/// outline points of the body's wall particles within its radius (`body::Sensor::read`), to
-/// `t_max` after entry, times `scale` (the plotted unit).
+/// outline points of the body's wall particles within its radius
+/// (`body::RigidBody::sensor_reading`), to `t_max` after entry, times `scale` (the plotted
+/// unit).
 fn sensor_theory(run: &Run, column: &str, t_max: f64, scale: f64) -> Result<Line, String> {
     let need = |what: &str| format!("--theory for {column} needs {what}");
     let (case, _) = run_entry(run)?;

@@ -283,7 +283,7 @@ impl Simulation {
         let mut k = 0;
         for (id, b) in self.bodies.list.iter().enumerate() {
             for s in &b.sensors {
-                let p = s.read(b.to_world(s.local), &self.particles, b, id as u32);
+                let p = b.sensor_reading(s, &self.particles, id as u32);
                 r.sensor_values[k] = p;
                 if p > r.sensor_peaks[k].0 {
                     r.sensor_peaks[k] = (p, self.t);
