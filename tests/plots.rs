@@ -25,6 +25,15 @@ const L0: f64 = 0.01;
 const KEEL: (f64, f64) = (1.0, 0.98);
 
 /// Downward velocity of the synthetic body: slows by `decel` m/s² after entry.
+/// The TOML text of the built-in case `name`.
+fn preset_toml(name: &str) -> &'static str {
+    mps::io::case::PRESETS
+        .iter()
+        .find(|p| p.name == name)
+        .unwrap()
+        .toml
+}
+
 fn velocity(t: f64, decel: f64) -> f64 {
     3.0 + 9.8 * t.min(T_ENTRY) - decel * (t - T_ENTRY).max(0.0)
 }
@@ -435,11 +444,7 @@ fn compare_draws_free_fall_momentum_theory() {
     fs::create_dir_all(&a).unwrap();
     write_run(&a, "wedge-a", Some((10.0, 1.0e5)));
     // The run's case: the symmetric wedge preset (β = 30°, M = 241 kg/m, water 1 m deep).
-    let preset = mps::io::case::PRESETS
-        .iter()
-        .find(|p| p.name == "wedge-tilt0")
-        .unwrap();
-    fs::write(a.join("case.toml"), preset.toml).unwrap();
+    fs::write(a.join("case.toml"), preset_toml("wedge-tilt0")).unwrap();
     let opts = CompareOptions {
         out: root.join("v.png"),
         theory: true,
@@ -518,11 +523,7 @@ fn compare_overlays_runs_reference_and_theory() {
         write_run(d, case, Some((10.0, k)));
     }
     // The first run's case gives the theory's wedge: β = 30°, ρ = 1000 kg/m³.
-    let preset = mps::io::case::PRESETS
-        .iter()
-        .find(|p| p.name == "wedge-tilt0")
-        .unwrap();
-    fs::write(a.join("case.toml"), preset.toml).unwrap();
+    fs::write(a.join("case.toml"), preset_toml("wedge-tilt0")).unwrap();
     let reference = root.join("zhao.csv");
     fs::write(
         &reference,
@@ -578,11 +579,7 @@ fn compare_overlays_runs_reference_and_theory() {
     // preset's case (3.13 m/s; S1 0.05 m up the left side; the run's l0 = 0.01 m), S1 lies at
     // |x| ≈ 0.0433 m: dry until Wagner's c = kVt passes its nearest point, then at 30 ms within
     // the spread of the theory over ±1.5 l0 along the side about |x| = 0.0433 m.
-    let cv = mps::io::case::PRESETS
-        .iter()
-        .find(|p| p.name == "wedge-constant-velocity")
-        .unwrap();
-    fs::write(a.join("case.toml"), cv.toml).unwrap();
+    fs::write(a.join("case.toml"), preset_toml("wedge-constant-velocity")).unwrap();
     let opts = CompareOptions {
         out: root.join("s1.png"),
         column: Some("p_S1".into()),
@@ -617,7 +614,7 @@ fn compare_overlays_runs_reference_and_theory() {
     );
     let e = bad_sensor(&a, &root);
     assert!(e.contains("sensor named Q"), "{e}");
-    fs::write(a.join("case.toml"), preset.toml).unwrap();
+    fs::write(a.join("case.toml"), preset_toml("wedge-tilt0")).unwrap();
 
     // Default column for body runs: the downward velocity, after entry.
     let opts = CompareOptions {

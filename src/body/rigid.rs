@@ -63,19 +63,14 @@ pub struct RigidBody {
 }
 
 impl RigidBody {
-    /// The reading of `sensor` of this body, index `id`: the mean pressure on the outline over
-    /// the points of its wall elements within the sensor's radius of the sensor's place (0 when
-    /// there are none), taken in particle order.
-    pub fn sensor_reading(&self, sensor: &Sensor, p: &Particles, id: u32) -> Real {
-        let at = self.to_world(sensor.local);
+    /// The reading of `sensor`: the mean pressure on the outline over the body's wall
+    /// elements whose outline points lie within the sensor's radius of its place (0 when there
+    /// are none), summed in outline order.
+    pub fn sensor_reading(&self, sensor: &Sensor) -> Real {
         let (mut sum, mut n) = (0.0, 0usize);
-        for i in 0..p.len() {
-            if p.body[i] != id || p.kind[i] != Kind::Wall {
-                continue;
-            }
-            let e = self.element_of(p.id[i]);
-            if (self.to_world(self.elements[e].surface) - at).norm() <= sensor.radius {
-                sum += self.wall_pressure[e];
+        for (e, &p) in self.elements.iter().zip(&self.wall_pressure) {
+            if (e.surface - sensor.local).norm() <= sensor.radius {
+                sum += p;
                 n += 1;
             }
         }

@@ -221,6 +221,12 @@ impl Table {
         Some(&self.data[k])
     }
 
+    /// The values of the named column of the table read from `path`, or an error naming both.
+    pub fn require(&self, name: &str, path: &Path) -> Result<&[f64], String> {
+        self.column(name)
+            .ok_or_else(|| format!("{}: no column '{name}'", path.display()))
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.data.first().map_or(0, |c| c.len())
@@ -250,9 +256,7 @@ impl Run {
             return Err(format!("{} not found", path.display()));
         }
         let series = Table::read(&path)?;
-        if series.column("t").is_none() {
-            return Err(format!("{}: no column 't'", path.display()));
-        }
+        series.require("t", &path)?;
         let mut run = Run {
             dir: dir.to_path_buf(),
             case: dir

@@ -281,9 +281,9 @@ impl Simulation {
         }
         // Every body's sensors, in body order.
         let mut k = 0;
-        for (id, b) in self.bodies.list.iter().enumerate() {
+        for b in &self.bodies.list {
             for s in &b.sensors {
-                let p = b.sensor_reading(s, &self.particles, id as u32);
+                let p = b.sensor_reading(s);
                 r.sensor_values[k] = p;
                 if p > r.sensor_peaks[k].0 {
                     r.sensor_peaks[k] = (p, self.t);

@@ -48,11 +48,7 @@ impl PressureMap {
             return Ok(None);
         }
         let table = Table::read(&path)?;
-        let col = |name: &str| {
-            table
-                .column(name)
-                .ok_or_else(|| format!("{}: no column '{name}'", path.display()))
-        };
+        let col = |name: &str| table.require(name, &path);
         let (times, s, p) = (col("time_after_entry")?, col("s")?, col("p")?);
         let per_step = times.iter().take_while(|&&t| t == times[0]).count();
         if per_step == 0 || times.len() % per_step != 0 {
@@ -78,10 +74,7 @@ impl PressureMap {
     pub fn axes(&self) -> Axes {
         let t0 = self.t.first().copied().unwrap_or(0.0);
         let t1 = self.t.last().copied().unwrap_or(1.0);
-        let (s0, s1) = self
-            .s
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        let (s0, s1) = range(&self.s);
         let (x, y) = (Scale::fixed(t0, t1, 8), Scale::fixed(s0, s1, 6));
         let left = left_margin(&y);
         let area = Rect::new(
@@ -98,31 +91,40 @@ impl PressureMap {
         (WIDTH, HEIGHT)
     }
 
-    /// The pixel column span of step `k` and row span of element `e` (first, one past last):
-    /// each cell reaches halfway to its neighbours.
-    fn cell(&self, axes: &Axes, k: usize, e: usize) -> ((i32, i32), (i32, i32)) {
-        let a = axes.area;
-        let mid = |v: &[f64], i: usize, j: usize| 0.5 * (v[i] + v[j]);
-        let (t, s) = (&self.t, &self.s);
-        let t_lo = if k == 0 { t[0] } else { mid(t, k - 1, k) };
-        let t_hi = if k + 1 == t.len() {
-            t[k]
-        } else {
-            mid(t, k, k + 1)
-        };
-        // Elements are in outline order; a cell spans half the gap to each neighbour along s.
-        // The outline is closed: the first and last elements are neighbours, except across
-        // the jump of s half-way round.
+    /// The stretch of s each element's cells cover: half the gap to each neighbour along the
+    /// outline. Elements are in outline order and the outline is closed, so the first and last
+    /// elements are neighbours, except across the jump of s half-way round.
+    fn element_spans(&self) -> Vec<(f64, f64)> {
+        let s = &self.s;
         let n = s.len();
-        let half_gap = |j: usize| {
-            if (s[j] - s[e]).abs() < 0.25 * span(s) {
+        let (lo, hi) = range(s);
+        let half_gap = |e: usize, j: usize| {
+            if (s[j] - s[e]).abs() < 0.25 * (hi - lo) {
                 0.5 * (s[j] + s[e])
             } else {
                 s[e]
             }
         };
-        let (below, above) = (half_gap((e + n - 1) % n), half_gap((e + 1) % n));
-        let (s_lo, s_hi) = (below.min(above), below.max(above));
+        (0..n)
+            .map(|e| {
+                let (below, above) = (half_gap(e, (e + n - 1) % n), half_gap(e, (e + 1) % n));
+                (below.min(above), below.max(above))
+            })
+            .collect()
+    }
+
+    /// The pixel column span of step `k` and the pixel row span of the stretch of s `span`
+    /// (first, one past last): each cell reaches halfway to its neighbours.
+    fn cell(&self, axes: &Axes, k: usize, (s_lo, s_hi): (f64, f64)) -> ((i32, i32), (i32, i32)) {
+        let a = axes.area;
+        let t = &self.t;
+        let mid = |i: usize, j: usize| 0.5 * (t[i] + t[j]);
+        let t_lo = if k == 0 { t[0] } else { mid(k - 1, k) };
+        let t_hi = if k + 1 == t.len() {
+            t[k]
+        } else {
+            mid(k, k + 1)
+        };
         let px = |v: f64| (a.x0 as f64 + axes.x.fraction(v) * (a.width() - 1) as f64).round();
         let py =
             |v: f64| (a.y1 as f64 - 1.0 - axes.y.fraction(v) * (a.height() - 1) as f64).round();
@@ -140,9 +142,10 @@ impl PressureMap {
         let axes = self.axes();
         let a = axes.area;
         let (lo, hi) = self.pressure;
+        let spans = self.element_spans();
         for (k, row) in self.p.iter().enumerate() {
-            for (e, &p) in row.iter().enumerate() {
-                let ((x0, x1), (y0, y1)) = self.cell(&axes, k, e);
+            for (&p, &span) in row.iter().zip(&spans) {
+                let ((x0, x1), (y0, y1)) = self.cell(&axes, k, span);
                 let color = RGBColor::from(colormap((p - lo) / (hi - lo)));
                 root.draw(&Rectangle::new([(x0, y0), (x1, y1)], color.filled()))?;
             }
@@ -179,12 +182,10 @@ pub fn colour_top(p: &[f64]) -> f64 {
     pos[((pos.len() - 1) as f64 * 0.99).round() as usize]
 }
 
-/// The range of `v`.
-fn span(v: &[f64]) -> f64 {
-    let (lo, hi) = v
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
-    hi - lo
+/// The smallest and largest of `v`.
+fn range(v: &[f64]) -> (f64, f64) {
+    v.iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)))
 }
 
 #[cfg(test)]
@@ -208,9 +209,9 @@ mod tests {
     fn each_cell_is_drawn_in_its_pressure_colour_where_it_lies() {
         let m = map();
         let img = m.render();
-        let axes = m.axes();
+        let (axes, spans) = (m.axes(), m.element_spans());
         let centre = |k: usize, e: usize| {
-            let ((x0, x1), (y0, y1)) = m.cell(&axes, k, e);
+            let ((x0, x1), (y0, y1)) = m.cell(&axes, k, spans[e]);
             (((x0 + x1) / 2) as i64, ((y0 + y1) / 2) as i64)
         };
         let (x, y) = centre(2, 2);

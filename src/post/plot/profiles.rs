@@ -19,10 +19,7 @@ pub fn profile_chart(run: &Run) -> Result<Option<Chart>, String> {
         return Ok(None);
     }
     let t = Table::read(&path)?;
-    let col = |name: &str| {
-        t.column(name)
-            .ok_or_else(|| format!("{}: no column '{name}'", path.display()))
-    };
+    let col = |name: &str| t.require(name, &path);
     let (times, x, y, p) = (col("time_after_entry")?, col("x")?, col("y")?, col("p")?);
     let top = y.iter().copied().fold(f64::MIN, f64::max);
     let l0 = run.l0().unwrap_or(0.0);
